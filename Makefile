@@ -6,7 +6,7 @@
 #   make run        the simulated mission, end to end
 #   make bench-lcm  LCM round-trip latency on this machine (the floor for later latency figures)
 #   make spy        lcm-spy with every project channel decoded
-#   make fuzz       libFuzzer targets (FUZZ_SECONDS each, default 600)
+#   make fuzz       libFuzzer targets (FUZZ_SECONDS of CPU each, default 600; FUZZ_JOBS at once)
 #   make deps       only the set-up: Debian packages, .venv/, the multicast route
 #   make clean
 # Variables: SAN=1 builds (into build/san/) and tests with AddressSanitizer and
@@ -186,8 +186,10 @@ bench-control bench-sim bench-vision bench-sensors:
 # ---------------------------------------------------------------- fuzzing
 # The whole library again, built by clang with the fuzzer's coverage and ASan/UBSan,
 # into build/fuzz/libauv-fuzz.a; each target links it with libFuzzer's main.
-# FUZZ_SECONDS each; FUZZ=name runs one target; new inputs go to build/fuzz/new/.
+# FUZZ_SECONDS of CPU time each (script/fuzz-run), FUZZ_JOBS at once; FUZZ=name runs
+# one target; new inputs go to build/fuzz/new/, those adding coverage into test/fuzz/corpus/.
 FUZZ_SECONDS ?= 600
+FUZZ_JOBS ?= 1
 FUZZ ?=
 FUZZ_SAN := -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
 FUZZ_CPPFLAGS = -D_DEFAULT_SOURCE -D_GNU_SOURCE -Ilib -Ibuild/gen/c -Ibuild/gen/cpp $(PKG_CFLAGS)
@@ -197,10 +199,7 @@ FUZZ_RUN := $(if $(FUZZ),build/fuzz/fuzz_$(FUZZ),$(FUZZERS))
 fuzz:
 	@$(MAKE) --no-print-directory BUILD=build $(GEN_STAMP)
 	@$(MAKE) --no-print-directory fuzz-build
-	@for f in $(FUZZ_RUN); do n=$$(basename $$f); mkdir -p test/fuzz/corpus/$$n build/fuzz/new/$$n; \
-	  echo "== $$n for $(FUZZ_SECONDS) s"; \
-	  $$f -max_total_time=$(FUZZ_SECONDS) -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
-	      -artifact_prefix=build/fuzz/ build/fuzz/new/$$n test/fuzz/corpus/$$n || exit 1; done
+	@FUZZ_JOBS=$(FUZZ_JOBS) script/fuzz-run $(FUZZ_SECONDS) $(FUZZ_RUN)
 fuzz-build: $(FUZZERS)
 build/fuzz/obj/%.c.o: %.c | $(GEN_STAMP)
 	@mkdir -p $(dir $@)

@@ -27,8 +27,8 @@ extern "C" int acoustics_solve(const acoustics_array *array, const acoustics_pac
 {
     *out = acoustics_solution{};
     const double c = array->speed_of_sound;
-    if (!(c > 0.0))
-        return fail(out, "speed of sound %g m/s is not positive", c);
+    if (!(c > 0.0) || !std::isfinite(c))
+        return fail(out, "speed of sound %g m/s is not a positive number", c);
     if (p->n_pairs < 2)
         return fail(out, "%d pairs: at least 2 are needed", p->n_pairs);
     const int m = p->n_pairs;
@@ -40,6 +40,9 @@ extern "C" int acoustics_solve(const acoustics_array *array, const acoustics_pac
                         array->n);
         Eigen::Vector3d pa(array->position[p->a[i]]), pb(array->position[p->b[i]]);
         Eigen::Vector3d d = pb - pa;
+        // Eigen's SVD is not defined on NaN or infinity (it may never converge).
+        if (!d.allFinite() || !std::isfinite(p->tdoa_s[i]) || !std::isfinite(d.norm() / c))
+            return fail(out, "pair %d: hydrophone positions or time difference not finite", i);
         // A plane wave from direction u reaches b earlier by (d . u) / c.
         A.row(i) = d.transpose();
         y(i) = -c * p->tdoa_s[i];
@@ -50,7 +53,8 @@ extern "C" int acoustics_solve(const acoustics_array *array, const acoustics_pac
                         p->tdoa_s[i] * 1e6, limit * 1e6);
     }
     Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU | Eigen::ComputeFullV);
-    const Eigen::Vector3d s = svd.singularValues();
+    // min(pairs, 3) values: two pairs give two.
+    const Eigen::VectorXd s = svd.singularValues();
     if (!(s(0) > 0.0))
         return fail(out, "the pairs span no baseline");
     svd.setThreshold(1e-6);

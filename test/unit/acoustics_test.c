@@ -141,6 +141,40 @@ static void test_inconsistent_rejected(void **state)
     assert_int_equal(acoustics_solve(&line, &p, &s), -1);
 }
 
+/* Found by fuzz_acoustics: two pairs gave the SVD two singular values, read as
+ * three (an assertion in Eigen: auv-acoustics aborted on such a packet). */
+static void test_two_pairs_planar(void **state)
+{
+    (void)state;
+    acoustics_array arr = planar_array();
+    arr.n = 3;
+    acoustics_packet p = synth(&arr, 0.8, -0.6, 0.0);
+    p.n_pairs = 2; /* 0-1 and 0-2: two baselines, one plane */
+    acoustics_solution s;
+    assert_int_equal(acoustics_solve(&arr, &p, &s), 0);
+    assert_true(angle_diff(s.bearing, 0.8) < 1e-6);
+    assert_true(fabs(s.elevation + 0.6) < 1e-6);
+}
+
+/* A configuration with an infinite or NaN position, or a packet with a NaN
+ * time, is refused with a reason (Eigen's SVD is undefined on them). */
+static void test_not_finite_rejected(void **state)
+{
+    (void)state;
+    acoustics_array arr = volume_array();
+    acoustics_packet p = synth(&arr, 0.3, -0.5, 0.0);
+    acoustics_solution s;
+    arr.position[1][2] = INFINITY;
+    assert_int_equal(acoustics_solve(&arr, &p, &s), -1);
+    assert_non_null(strstr(s.reason, "not finite"));
+    arr = volume_array();
+    p.tdoa_s[3] = NAN;
+    assert_int_equal(acoustics_solve(&arr, &p, &s), -1);
+    arr.speed_of_sound = NAN;
+    assert_int_equal(acoustics_solve(&arr, &p, &s), -1);
+    assert_non_null(strstr(s.reason, "speed of sound"));
+}
+
 static void test_world_frame(void **state)
 {
     (void)state;
@@ -238,6 +272,8 @@ int main(void)
         cmocka_unit_test(test_planar_array_below),
         cmocka_unit_test(test_noise_small_error),
         cmocka_unit_test(test_inconsistent_rejected),
+        cmocka_unit_test(test_two_pairs_planar),
+        cmocka_unit_test(test_not_finite_rejected),
         cmocka_unit_test(test_world_frame),
         cmocka_unit_test(test_encode_decode_roundtrip),
         cmocka_unit_test(test_stream_garbage_and_bad_crc),
