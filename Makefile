@@ -192,7 +192,8 @@ FUZZ_SECONDS ?= 600
 FUZZ_JOBS ?= 1
 FUZZ ?=
 FUZZ_SAN := -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
-FUZZ_CPPFLAGS = -D_DEFAULT_SOURCE -D_GNU_SOURCE -Ilib -Ibuild/gen/c -Ibuild/gen/cpp $(PKG_CFLAGS)
+FUZZ_CPPFLAGS = -D_DEFAULT_SOURCE -D_GNU_SOURCE -Ilib -Ibuild/gen/c -Ibuild/gen/cpp -MMD -MP $(PKG_CFLAGS)
+-include $(shell find build/fuzz/obj -name '*.d' 2>/dev/null)
 FUZZ_OBJ := $(patsubst %,build/fuzz/obj/%.o,$(LIB_SRC)) \
             $(patsubst lcmtypes/%.lcm,build/fuzz/obj/gen/auv_%.c.o,$(LCMTYPES)) build/fuzz/obj/gen/auv_wire_check.c.o
 FUZZ_RUN := $(if $(FUZZ),build/fuzz/fuzz_$(FUZZ),$(FUZZERS))
@@ -213,6 +214,21 @@ build/fuzz/obj/gen/%.c.o: $(GEN_STAMP)
 build/fuzz/libauv-fuzz.a: $(FUZZ_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
+# fuzz_lcm_handlers hosts the processes themselves: their sources built again
+# for the fuzzer, each main() renamed auv_main_<process>.
+FUZZ_HOSTED := acoustics behavior camera dac depth dvl propulsion sim
+FUZZ_HOSTED_OBJ := $(foreach n,$(FUZZ_HOSTED),$(patsubst %,build/fuzz/obj/%.o,$(wildcard procs/$(n)/*.c procs/$(n)/*.cpp)))
+build/fuzz/obj/procs/%.c.o: procs/%.c | $(GEN_STAMP)
+	@mkdir -p $(dir $@)
+	clang -std=c11 -g -O1 $(FUZZ_SAN) $(FUZZ_CPPFLAGS) -Dmain=auv_main_$(subst -,_,$(firstword $(subst /, ,$*))) -c $< -o $@
+build/fuzz/obj/procs/%.cpp.o: procs/%.cpp | $(GEN_STAMP)
+	@mkdir -p $(dir $@)
+	clang++ -std=c++17 -g -O1 $(FUZZ_SAN) $(FUZZ_CPPFLAGS) -Dmain=auv_main_$(subst -,_,$(firstword $(subst /, ,$*))) \
+	  -include test/fuzz/hosted_main.h -c $< -o $@
+# It has its own main (it starts the processes, then calls LLVMFuzzerRunDriver).
+FUZZ_NO_MAIN = $(shell clang --print-resource-dir)/lib/linux/libclang_rt.fuzzer_no_main-$(shell uname -m).a
+build/fuzz/fuzz_lcm_handlers: build/fuzz/obj/test/fuzz/fuzz_lcm_handlers.c.o $(FUZZ_HOSTED_OBJ) build/fuzz/libauv-fuzz.a
+	clang++ -fsanitize=fuzzer-no-link,address,undefined -o $@ $^ $(FUZZ_NO_MAIN) $(LDLIBS)
 build/fuzz/%: build/fuzz/obj/test/fuzz/%.c.o build/fuzz/libauv-fuzz.a
 	clang++ -fsanitize=fuzzer,address,undefined -o $@ $^ $(LDLIBS)
 build/fuzz/%: build/fuzz/obj/test/fuzz/%.cpp.o build/fuzz/libauv-fuzz.a

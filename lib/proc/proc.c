@@ -6,6 +6,7 @@
 #include <auv_heartbeat_t.h>
 #include <errno.h>
 #include <poll.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -375,44 +376,69 @@ static int64_t run_due(auv_proc *p)
     return wait < 0 ? 0 : wait;
 }
 
-int auv_proc_run(auv_proc *p)
+/* One pass of the loop: due timers and heartbeat, then a wait of at most
+ * max_wait_us (-1: until the next timer) for LCM and the watched fds, and
+ * their handlers. Returns 1 when the run should end (stop, signal, end of a
+ * replayed log), else 0. */
+static int run_pass(auv_proc *p, int64_t max_wait_us, const sigset_t *unblocked)
 {
     struct pollfd pfds[MAX_FDS + 1];
     fd_watch watched[MAX_FDS];
+    if (p->stop || g_signalled) return 1;
+    int64_t wait_us = run_due(p);
+    if (p->stop) return 1;
+    if (max_wait_us >= 0 && wait_us > max_wait_us) wait_us = max_wait_us;
+    /* A copy, so handlers may add or remove watches while we dispatch. */
+    int n = p->n_fds;
+    memcpy(watched, p->fds, (size_t)n * sizeof *watched);
+    pfds[0] = (struct pollfd){lcm_get_fileno(p->lcm), POLLIN, 0};
+    for (int i = 0; i < n; i++) pfds[i + 1] = (struct pollfd){watched[i].fd, watched[i].events, 0};
+    struct timespec ts = {wait_us / 1000000, (long)(wait_us % 1000000) * 1000};
+    int r = ppoll(pfds, (nfds_t)n + 1, &ts, unblocked);
+    if (r < 0) {
+        if (errno == EINTR) return 0;
+        auv_error("poll", "%s", strerror(errno));
+        auv_clock_sleep(10000);
+        return 0;
+    }
+    if ((pfds[0].revents & POLLIN) && lcm_handle(p->lcm) != 0 && p->log_input) {
+        auv_info("end of the log");
+        return 1;
+    }
+    for (int i = 0; i < n && !p->stop; i++) {
+        if (!pfds[i + 1].revents) continue;
+        /* Skip a watch removed by an earlier handler in this pass. */
+        bool still = false;
+        for (int j = 0; j < p->n_fds; j++) still |= p->fds[j].fd == watched[i].fd;
+        if (still) watched[i].fn(p, watched[i].fd, pfds[i + 1].revents, watched[i].user);
+    }
+    return p->stop || g_signalled;
+}
+
+static auv_proc_driver_fn g_driver;
+
+void auv_proc_set_driver(auv_proc_driver_fn fn) { g_driver = fn; }
+
+int auv_proc_step(auv_proc *p, int64_t max_wait_us)
+{
+    sigset_t unblocked;
+    pthread_sigmask(SIG_SETMASK, NULL, &unblocked);
+    return run_pass(p, max_wait_us < 0 ? 0 : max_wait_us, &unblocked);
+}
+
+int auv_proc_run(auv_proc *p)
+{
     sigset_t unblocked;
     sigprocmask(SIG_SETMASK, NULL, &unblocked);
     sigdelset(&unblocked, SIGINT);
     sigdelset(&unblocked, SIGTERM);
-    int lcm_fd = lcm_get_fileno(p->lcm);
     if (p->state == AUV_HEARTBEAT_T_STATE_STARTING) auv_proc_set_state(p, AUV_HEARTBEAT_T_STATE_OK, "ok");
     p->next_heartbeat_wall = 0;
-
-    while (!p->stop && !g_signalled) {
-        int64_t wait_us = run_due(p);
-        if (p->stop) break;
-        /* A copy, so handlers may add or remove watches while we dispatch. */
-        int n = p->n_fds;
-        memcpy(watched, p->fds, (size_t)n * sizeof *watched);
-        pfds[0] = (struct pollfd){lcm_fd, POLLIN, 0};
-        for (int i = 0; i < n; i++) pfds[i + 1] = (struct pollfd){watched[i].fd, watched[i].events, 0};
-        struct timespec ts = {wait_us / 1000000, (long)(wait_us % 1000000) * 1000};
-        int r = ppoll(pfds, (nfds_t)n + 1, &ts, &unblocked);
-        if (r < 0) {
-            if (errno == EINTR) continue;
-            auv_error("poll", "%s", strerror(errno));
-            auv_clock_sleep(10000);
-            continue;
-        }
-        if ((pfds[0].revents & POLLIN) && lcm_handle(p->lcm) != 0 && p->log_input) {
-            auv_info("end of the log");
-            break;
-        }
-        for (int i = 0; i < n && !p->stop; i++) {
-            if (!pfds[i + 1].revents) continue;
-            /* Skip a watch removed by an earlier handler in this pass. */
-            bool still = false;
-            for (int j = 0; j < p->n_fds; j++) still |= p->fds[j].fd == watched[i].fd;
-            if (still) watched[i].fn(p, watched[i].fd, pfds[i + 1].revents, watched[i].user);
+    if (g_driver) {
+        int rc = g_driver(p);
+        if (rc) p->exit_status = rc;
+    } else {
+        while (!run_pass(p, -1, &unblocked)) {
         }
     }
     auv_proc_set_state(p, AUV_HEARTBEAT_T_STATE_STOPPING, "stopping");

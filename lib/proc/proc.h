@@ -87,6 +87,16 @@ int auv_proc_run(auv_proc *p);
 void auv_proc_stop(auv_proc *p, int status);
 bool auv_proc_stopping(const auv_proc *p);
 
+/* For running a process's handlers under a test driver in the same program
+ * (test/fuzz/fuzz_lcm_handlers.c): once a driver is set, auv_proc_run calls
+ * it instead of its own loop and returns its result (0: the usual status).
+ * The driver calls auv_proc_step, one pass of the loop (due timers, then what
+ * LCM and the watched fds have, waiting at most max_wait_us), which returns 1
+ * when the process should end. A process never sets a driver itself. */
+typedef int (*auv_proc_driver_fn)(auv_proc *p);
+void auv_proc_set_driver(auv_proc_driver_fn fn);
+int auv_proc_step(auv_proc *p, int64_t max_wait_us);
+
 /* The heartbeat's state and status text (heartbeat_t STATE_ constants). */
 void auv_proc_set_state(auv_proc *p, int8_t state, const char *status);
 /* A named counter published in the heartbeat; returns a pointer to increment. */

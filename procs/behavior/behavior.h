@@ -58,6 +58,8 @@ typedef struct mission {
     pending_input pending[MAX_PENDING];
     int n_pending;
     int32_t tick_seq;
+    int64_t tick_utime[16];      /* of the last TICKs published, by sequence % 16 (live: only they are run) */
+    int64_t *foreign_ticks;
     int32_t out_seq;
     int32_t event_seq;
     auv_tick_t *held_tick;       /* replay: a tick whose inputs have not all arrived yet */
@@ -72,6 +74,9 @@ int mission_load(mission *m);
 void mission_on_tick(mission *m, const auv_tick_t *tick);
 void mission_emit_event(mission *m, const char *kind, const char *behavior, const char *text, int status);
 void mission_end(mission *m, int status, const char *why);
+/* Seconds since main() ran, by the events' clock; computed in double, since a
+ * time from a message may be anything. */
+double mission_elapsed_s(const mission *m);
 
 /* builtins.c: registers now(), leave(), setWaypoint(), cameras, drop(), ... and the native types */
 int vehicle_register(mission *m);

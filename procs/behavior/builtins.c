@@ -23,7 +23,6 @@ typedef struct { auv_detection_t d; } bin_data;
 
 static mission *M(void *ud) { return ud; }
 
-static double mission_time(const mission *m) { return (double)(m->event_utime - m->start_utime) * 1e-6; }
 
 static int want_real(auv_vm *vm, const char *fn, int i, auv_value v, double *out)
 {
@@ -229,7 +228,7 @@ static int bi_drop(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_va
 static int bi_now(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
 {
     (void)vm; (void)self; (void)argc; (void)argv;
-    *ret = auv_real(mission_time(M(ud)));
+    *ret = auv_real(mission_elapsed_s(M(ud)));
     return AUV_OK;
 }
 

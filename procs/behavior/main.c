@@ -95,10 +95,28 @@ static void run_held_tick(mission *m, bool force)
     auv_tick_t_destroy(t);
 }
 
+/* One of the last 16 this process published (more than one may be on its way
+ * back when the process is slow). */
+static bool own_tick(const mission *m, const auv_tick_t *t)
+{
+    return t->sequence >= 0 && t->sequence < m->tick_seq && m->tick_seq - t->sequence <= 16 &&
+           m->tick_utime[t->sequence % 16] == t->utime;
+}
+
 static void on_tick(const lcm_recv_buf_t *rbuf, const char *channel, const auv_tick_t *msg, void *user)
 {
     (void)rbuf; (void)channel;
     mission *m = user;
+    /* Live, the mission runs on the ticks this process published, heard back
+     * from the bus (so that the log holds them); another publisher's TICK (a
+     * second behavior, a stray replay, garbage) is not obeyed. */
+    if (!m->replay && !own_tick(m, msg)) {
+        if ((*m->foreign_ticks)++ == 0)
+            auv_error("TICK", "a tick this behavior did not publish (sequence %d): ignored, and counted in "
+                              "the heartbeat",
+                      msg->sequence);
+        return;
+    }
     auv_clock_observe(msg->utime);
     run_held_tick(m, true);
     if (m->replay && !tick_ready(m, msg)) {
@@ -152,8 +170,10 @@ static void publish_tick(auv_proc *p, void *user)
         utimes[n] = in->utime;
         n++;
     }
+    int64_t now = auv_clock_now();
+    m->tick_utime[m->tick_seq % 16] = now;
     auv_tick_t t = {
-        .utime = auv_clock_now(),
+        .utime = now,
         .sequence = m->tick_seq++,
         .state = m->state,
         .n_inputs = n,
@@ -191,6 +211,7 @@ int main(int argc, char **argv)
     m.ticks = auv_proc_counter(p, "ticks");
     m.dropped_inputs = auv_proc_counter(p, "dropped_inputs");
     m.publish_failures = auv_proc_counter(p, "publish_failures");
+    m.foreign_ticks = auv_proc_counter(p, "foreign_ticks");
     if (!m.mission_path) {
         auv_error("behavior", "no mission: give --mission FILE.auv or behavior.mission in the configuration");
         auv_proc_free(p);

@@ -56,10 +56,15 @@ static void call_handler(mission *m, const char *method, int argc, const auv_val
     }
 }
 
+double mission_elapsed_s(const mission *m)
+{
+    return ((double)m->event_utime - (double)m->start_utime) * 1e-6;
+}
+
 static void robot_and_time(mission *m, auv_value args[2])
 {
     args[0] = vehicle_robot(m);
-    args[1] = auv_real((double)(m->event_utime - m->start_utime) * 1e-6);
+    args[1] = auv_real(mission_elapsed_s(m));
 }
 
 void mission_end(mission *m, int status, const char *why)
@@ -182,7 +187,7 @@ static void write_state_log(mission *m)
 {
     const auv_vehicle_state_t *s = &m->robot;
     auv_log_state("t %.3f pos %.3f %.3f %.3f vel %.3f %.3f %.3f alt %.3f altvel %.3f heading %.4f angvel %.4f valid %d%d%d%d",
-                  (double)(m->event_utime - m->start_utime) * 1e-6, s->position[0], s->position[1], s->position[2],
+                  mission_elapsed_s(m), s->position[0], s->position[1], s->position[2],
                   s->velocity[0], s->velocity[1], s->velocity[2], s->altitude, s->altitude_rate, s->heading,
                   s->angular_velocity, s->position_valid, s->velocity_valid, s->depth_valid, s->altitude_valid);
 }
@@ -207,7 +212,7 @@ void mission_on_tick(mission *m, const auv_tick_t *tick)
     }
     write_state_log(m);
     if (tick->sequence % 10 == 9) vehicle_restate(m);
-    if (m->time_limit_s > 0 && (double)(m->event_utime - m->start_utime) * 1e-6 > m->time_limit_s) {
+    if (m->time_limit_s > 0 && mission_elapsed_s(m) > m->time_limit_s) {
         char why[64];
         snprintf(why, sizeof why, "time limit of %g s", m->time_limit_s);
         if (m->active) {

@@ -14,10 +14,11 @@ void guard_init(guard *g, int64_t state_timeout, int64_t heartbeat_timeout, doub
     g->max_depth = max_depth;
 }
 
-void guard_state(guard *g, int64_t utime, double depth, bool known)
+void guard_state(guard *g, int64_t utime, int64_t now, double depth, bool known)
 {
     g->have_state = true;
     g->state_time = utime;
+    g->state_received = now;
     g->depth = depth;
     g->state_known = known;
     if (known && depth > g->max_depth)
@@ -46,6 +47,15 @@ void guard_heartbeat(guard *g, const char *name, int8_t state, int64_t now)
 
 static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why, unsigned len);
 
+/* now - then, saturated: a time from a message may be anything. */
+static int64_t elapsed(int64_t now, int64_t then)
+{
+    int64_t d;
+    if (__builtin_sub_overflow(now, then, &d))
+        return then < 0 ? INT64_MAX : INT64_MIN;
+    return d;
+}
+
 guard_verdict guard_check(guard *g, int64_t now, bool need_source, char *why, unsigned len)
 {
     g->cause = GUARD_OK;
@@ -59,7 +69,9 @@ static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why,
         snprintf(why, len, "no vehicle state yet");
         return GUARD_ZERO;
     }
-    int64_t age = now - g->state_time;
+    int64_t age = elapsed(now, g->state_time), since_received = elapsed(now, g->state_received);
+    if (since_received > age)
+        age = since_received;
     if (age > g->state_timeout) {
         g->cause = GUARD_STALE_STATE;
         snprintf(why, len, "stale state: the last is %.2f s old (limit %.2f s)", (double)age / 1e6,
@@ -68,7 +80,7 @@ static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why,
     }
     if (!g->state_known) {
         g->cause = GUARD_UNKNOWN_STATE;
-        snprintf(why, len, "the state says the position, heading or depth is not known");
+        snprintf(why, len, "the state says the position, heading or depth is not known (or is not a number)");
         return GUARD_ZERO;
     }
     if (g->surfacing) {
@@ -82,7 +94,7 @@ static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why,
             snprintf(why, len, "the waypoint's source \"%s\" has stopped", g->source);
             return GUARD_ZERO;
         }
-        int64_t last = g->source_heard ? g->source_heard : g->source_since;
+        int64_t last = g->source_heard ? g->source_heard : g->source_since; /* both this clock's */
         if (now - last > g->heartbeat_timeout) {
             g->cause = GUARD_SOURCE_LOST;
             snprintf(why, len, "heartbeat of the waypoint's source \"%s\" lost (none for %.2f s)", g->source,

@@ -1,8 +1,9 @@
 /* The propulsion process's failsafes, as one decision made at every
  * computation: whether the thrusters may follow the controller, and if not,
  * why (the reason published in THRUST and logged when it changes).
- *   - no state yet, the last state older than state_timeout, or one that says
- *     the position, heading or depth is not known (the law would steer by it);
+ *   - no state yet, the last state older than state_timeout (by its utime or
+ *     by when it came, whichever is older), or one that says the position,
+ *     heading or depth is not known (the law would steer by it);
  *   - the waypoint's source has stopped: its heartbeat said "stopping" or
  *     "failed", or none came for heartbeat_timeout (a crash says nothing);
  *   - deeper than max_depth: the vehicle surfaces (latched until a new
@@ -32,6 +33,7 @@ typedef struct guard {
 
     bool have_state;
     int64_t state_time;       /* the last state's utime */
+    int64_t state_received;   /* when it came (a utime from the future must not keep it fresh) */
     double depth;             /* its depth, metres */
     bool state_known;         /* its position, heading and depth are valid */
 
@@ -47,7 +49,9 @@ typedef struct guard {
 
 
 void guard_init(guard *g, int64_t state_timeout, int64_t heartbeat_timeout, double max_depth);
-void guard_state(guard *g, int64_t utime, double depth, bool known);
+/* A state with its utime, received at now; known: its position, heading and
+ * depth are valid and finite. */
+void guard_state(guard *g, int64_t utime, int64_t now, double depth, bool known);
 /* A new request from `source`; clears a surfacing latch once back above max_depth. */
 void guard_request(guard *g, const char *source, int64_t now);
 /* A heartbeat (heartbeat_t STATE_ value in `state`). */

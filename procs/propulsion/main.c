@@ -123,8 +123,11 @@ static void on_state(const lcm_recv_buf_t *rbuf, const char *channel, const auv_
     (void)channel;
     prop_ctx *c = user;
     c->state = *msg;
-    guard_state(&c->guard, msg->utime, msg->depth,
-                msg->position_valid && msg->heading_valid && msg->depth_valid);
+    bool finite = isfinite(msg->depth) && isfinite(msg->heading) && isfinite(msg->angular_velocity);
+    for (int i = 0; i < 3; i++)
+        finite = finite && isfinite(msg->position[i]) && isfinite(msg->velocity[i]);
+    guard_state(&c->guard, msg->utime, auv_clock_now(), msg->depth,
+                msg->position_valid && msg->heading_valid && msg->depth_valid && finite);
     compute(c);
 }
 

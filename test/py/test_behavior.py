@@ -135,6 +135,42 @@ main() { missionTimeLimit(0.5); queueBehavior(new Forever()); queueBehavior(new 
     assert len(leaves) == 1 and 'time limit' in leaves[0].text
 
 
+def test_a_tick_from_another_publisher_is_not_obeyed(bin_path, proc_env, tmp_path, lcm_url, run_dir):
+    """Live, the mission runs on its own ticks: a TICK from elsewhere (here one from far in
+    the future, which would have tripped the time limit) is ignored, reported once and
+    counted in the heartbeat."""
+    lc = lcm.LCM(lcm_url)
+    beats = []
+    lc.subscribe('HEARTBEAT', lambda ch, data: beats.append(auv.heartbeat_t.decode(data)))
+
+    def inject(p):
+        time.sleep(1.0)
+        for i in range(5):
+            t = auv.tick_t()
+            t.utime = int(time.time() * 1e6) + 10**12
+            t.sequence = 1000 + i
+            t.state = auv.vehicle_state_t()
+            t.n_inputs = 0
+            lc.publish('TICK', t.encode())
+            time.sleep(0.05)
+        end = time.monotonic() + 3
+        while time.monotonic() < end and not any(
+                b.name == 'behavior' and dict(zip(b.counter_names, b.counters)).get('foreign_ticks', 0) >= 5
+                for b in beats):
+            lc.handle_timeout(100)
+
+    code, out, err = run_behavior(bin_path, proc_env, '''
+behavior Wait { method onThink(robot, t) { if (t > 3) leave(); } method toString() { return "Wait"; } }
+main() { missionTimeLimit(100); queueBehavior(new Wait()); }
+''', tmp_path, warp='2', during=inject)
+    assert code == 0, err
+    counts = [dict(zip(b.counter_names, b.counters)).get('foreign_ticks', 0) for b in beats if b.name == 'behavior']
+    assert counts and max(counts) == 5
+    errors = (run_dir / 'errors.log').read_text()
+    assert errors.count('a tick this behavior did not publish') == 1
+    assert 'time limit of' not in (run_dir / 'events.log').read_text()
+
+
 FRAME_MISSION = r'''
 behavior Looker {
   real frames = 0;

@@ -211,6 +211,36 @@ def test_state_not_known_zeroes_at_once(prop, bus, flag):
     assert not zero(m) and m.reason == ''
 
 
+@pytest.mark.parametrize('field', ['depth', 'heading', 'position'])
+def test_state_with_not_a_number_zeroes_at_once(prop, bus, field):
+    """Found by fuzz_lcm_handlers: valid flags over a NaN must not reach the control law."""
+    bus.publish('HEARTBEAT', heartbeat())
+    bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
+    n = bus.count('THRUST')
+    s = state()
+    setattr(s, field, [0.0, float('nan'), -1.0] if field == 'position' else float('nan'))
+    bus.publish('STATE', s)
+    _, m = bus.wait('THRUST', lambda m: m.state_utime == s.utime, start=n)
+    assert zero(m) and 'not a number' in m.reason
+    assert all(math.isfinite(v) for v in m.voltage)
+
+
+def test_state_from_the_future_still_goes_stale(prop, bus):
+    """A state stamped an hour ahead (a bad clock, a bad message) does not stay fresh:
+    the age is also counted from when it came."""
+    bus.publish('HEARTBEAT', heartbeat())
+    bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
+    s = state()
+    s.utime += 3600 * 10**6
+    bus.publish('STATE', s)
+    last = time.monotonic()
+    got = bus.wait('THRUST', lambda m: m.reason.startswith('stale state'), timeout=3)
+    assert got is not None, prop.log()
+    t, m = got
+    assert zero(m)
+    assert 0.5 <= t - last <= 0.75
+
+
 def test_source_stopping_zeroes_at_once(prop, bus):
     bus.publish('HEARTBEAT', heartbeat())
     bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
