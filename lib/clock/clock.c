@@ -153,6 +153,18 @@ void auv_clock_observe(int64_t utime)
     }
 }
 
+int64_t auv_clock_since(int64_t now, int64_t then)
+{
+    int64_t d;
+    if (__builtin_sub_overflow(now, then, &d)) return then < 0 ? INT64_MAX : INT64_MIN;
+    return d;
+}
+
+bool auv_clock_fresh(int64_t now, int64_t stamped, int64_t received, int64_t max_age)
+{
+    return auv_clock_since(now, stamped) <= max_age && auv_clock_since(now, received) <= max_age;
+}
+
 int64_t auv_clock_real_us(int64_t clock_us)
 {
     if (auv_clock_replay() || clock_us <= 0) return 0;

@@ -48,6 +48,15 @@ void auv_clock_set_replay(bool on);
 /* Replay mode: advance time to utime if it is later than now (never backwards). */
 void auv_clock_observe(int64_t utime);
 
+/* now - then in microseconds, saturated to the int64 range: a time taken from a
+ * message may be anything, and the difference must not overflow. */
+int64_t auv_clock_since(int64_t now, int64_t then);
+/* A message stamped `stamped` (its utime) that arrived at `received` (this
+ * clock) is fresh at `now` while neither is more than max_age old: a stamp
+ * from the future (a bad clock, a bad message) keeps nothing fresh for longer
+ * than max_age after it came. */
+bool auv_clock_fresh(int64_t now, int64_t stamped, int64_t received, int64_t max_age);
+
 /* Wall-clock microseconds to wait for a clock-time duration (0 in replay mode). */
 int64_t auv_clock_real_us(int64_t clock_us);
 /* Sleeps for a clock-time duration; returns at once in replay mode. */

@@ -332,6 +332,9 @@ int64_t *auv_proc_counter(auv_proc *p, const char *name)
 static void publish_heartbeat(auv_proc *p)
 {
     if (p->log_input) return;
+    /* Every process says in its heartbeat whether its logs lost lines (a disk full for
+     * longer than the backlog holds); the load bench checks it is 0. */
+    *auv_proc_counter(p, "log_lines_dropped") = auv_log_lines_dropped();
     auv_heartbeat_t hb = {
         .utime = auv_clock_now(),
         .name = p->name,

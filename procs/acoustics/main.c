@@ -16,6 +16,7 @@ typedef struct {
     serial_reader *reader;
     acoustics_array array;
     auv_vehicle_state_t state;
+    int64_t state_received; /* when it came, this clock */
     bool have_state;
     int64_t state_timeout_us;
     int64_t *c_pings, *c_rejected;
@@ -57,7 +58,7 @@ static void on_record(void *user, int status, const uint8_t *rec, size_t len)
         m.residual = sol.residual_s;
         memcpy(m.direction_vehicle, sol.direction_vehicle, sizeof m.direction_vehicle);
         m.world_valid = a->have_state && a->state.heading_valid &&
-                        m.utime - a->state.utime <= a->state_timeout_us;
+                        auv_clock_fresh(m.utime, a->state.utime, a->state_received, a->state_timeout_us);
         if (m.world_valid)
             acoustics_to_world(sol.direction_vehicle, a->state.heading, m.direction_world,
                                &m.world_bearing);
@@ -78,6 +79,7 @@ static void on_state(const lcm_recv_buf_t *rbuf, const char *channel, const auv_
     if (!isfinite(msg->heading))
         return;
     a->state = *msg;
+    a->state_received = auv_clock_now();
     a->have_state = true;
 }
 

@@ -91,11 +91,11 @@ static void publish_state(dvl_proc *d, int64_t now)
         s.position[2] = -d->depth.depth;
         s.velocity[2] = -d->depth.depth_rate;
         s.depth_utime = d->depth.utime;
-        s.depth_valid = d->depth.valid && now - d->depth.utime <= d->depth_timeout_us;
+        s.depth_valid = d->depth.valid && auv_clock_fresh(now, d->depth.utime, d->depth_received, d->depth_timeout_us);
     }
     /* Altitude: the altimeter when it is fresh, else the DVL's beams when locked. */
     if (d->have_altitude && d->altitude.status == AUV_ALTITUDE_T_STATUS_OK &&
-        now - d->altitude.utime <= d->altitude_timeout_us) {
+        auv_clock_fresh(now, d->altitude.utime, d->altitude_received, d->altitude_timeout_us)) {
         s.altitude = d->altitude.altitude;
         s.altitude_valid = true;
     } else if (d->nav.velocity_valid && d->dvl_altitude > 0.0) {
@@ -192,6 +192,7 @@ static void on_depth(const lcm_recv_buf_t *rbuf, const char *channel, const auv_
     if (!isfinite(msg->depth) || !isfinite(msg->depth_rate))
         return;
     d->depth = *msg;
+    d->depth_received = auv_clock_now();
     d->have_depth = true;
 }
 
@@ -204,6 +205,7 @@ static void on_altimeter(const lcm_recv_buf_t *rbuf, const char *channel, const 
     if (!isfinite(msg->altitude))
         return;
     d->altitude = *msg;
+    d->altitude_received = auv_clock_now();
     d->have_altitude = true;
 }
 
@@ -217,14 +219,14 @@ static void on_prior_state(const lcm_recv_buf_t *rbuf, const char *channel, cons
     (void)channel;
     dvl_proc *d = user;
     const auv_vehicle_state_t *msg = &tick->state;
-    int64_t now = auv_clock_now();
+    int64_t now = auv_clock_now(), age = auv_clock_since(now, msg->utime), window = (int64_t)d->resume_window_us;
     if (!d->sub_prior || !msg->position_valid || !isfinite(msg->position[0]) ||
-        !isfinite(msg->position[1]) || llabs(now - msg->utime) > (int64_t)d->resume_window_us)
+        !isfinite(msg->position[1]) || age > window || age < -window)
         return;
     d->nav.position[0] = msg->position[0];
     d->nav.position[1] = msg->position[1];
     auv_info("resuming dead reckoning at [%.3f, %.3f] from the last published state (%.2f s old)", msg->position[0],
-             msg->position[1], (double)(now - msg->utime) * 1e-6);
+             msg->position[1], (double)age * 1e-6);
     auv_tick_t_unsubscribe(auv_proc_lcm(d->p), d->sub_prior);
     d->sub_prior = NULL;
 }

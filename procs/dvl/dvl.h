@@ -32,8 +32,10 @@ typedef struct {
     double dvl_altitude;
     /* inputs from other processes */
     auv_depth_t depth;
+    int64_t depth_received; /* when it came, this clock (auv_clock_fresh) */
     bool have_depth;
     auv_altitude_t altitude;
+    int64_t altitude_received;
     bool have_altitude;
     nav_rate altitude_rate;
     int64_t last_state_utime;

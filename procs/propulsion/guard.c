@@ -1,6 +1,8 @@
 /* Failsafes of the propulsion process: see guard.h. */
 #include "guard.h"
 
+#include "clock/clock.h"
+
 #include <auv_heartbeat_t.h>
 
 #include <stdio.h>
@@ -47,15 +49,6 @@ void guard_heartbeat(guard *g, const char *name, int8_t state, int64_t now)
 
 static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why, unsigned len);
 
-/* now - then, saturated: a time from a message may be anything. */
-static int64_t elapsed(int64_t now, int64_t then)
-{
-    int64_t d;
-    if (__builtin_sub_overflow(now, then, &d))
-        return then < 0 ? INT64_MAX : INT64_MIN;
-    return d;
-}
-
 guard_verdict guard_check(guard *g, int64_t now, bool need_source, char *why, unsigned len)
 {
     g->cause = GUARD_OK;
@@ -69,7 +62,7 @@ static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why,
         snprintf(why, len, "no vehicle state yet");
         return GUARD_ZERO;
     }
-    int64_t age = elapsed(now, g->state_time), since_received = elapsed(now, g->state_received);
+    int64_t age = auv_clock_since(now, g->state_time), since_received = auv_clock_since(now, g->state_received);
     if (since_received > age)
         age = since_received;
     if (age > g->state_timeout) {

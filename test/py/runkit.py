@@ -16,16 +16,19 @@ WARP = 5
 
 
 def processes_of(run_dir):
-    """[(pid, argv)] of the processes whose command line names run_dir, auv-run itself excepted."""
+    """[(pid, argv)] of the processes whose command line names run_dir or which run in it
+    (the simulator is given the configuration itself), auv-run itself excepted."""
     out = []
+    run_dir = os.path.realpath(str(run_dir))
     for d in os.listdir('/proc'):
         if not d.isdigit():
             continue
         try:
             cmd = [c.decode(errors='replace') for c in open('/proc/%s/cmdline' % d, 'rb').read().split(b'\0') if c]
+            cwd = os.readlink('/proc/%s/cwd' % d)
         except OSError:
             continue
-        if cmd and any(str(run_dir) in c for c in cmd) and not any('auv-run' in c for c in cmd):
+        if cmd and (cwd == run_dir or any(run_dir in c for c in cmd)) and not any('auv-run' in c for c in cmd):
             out.append((int(d), cmd))
     return out
 
@@ -38,21 +41,36 @@ def component_name(cmd):
     return exe[4:] if exe.startswith('auv-') else exe
 
 
-def assert_log_complete(path):
-    """The behavior's ticks are numbered: every one of them is in the log."""
+def cpu_seconds(pid):
+    """User + system CPU time of a process so far, seconds (/proc/PID/stat)."""
+    with open('/proc/%d/stat' % pid) as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def numbered_gaps(path, channel='TICK', decode=None, max_skew_s=None):
+    """The behavior numbers its ticks and its events: (count, [(a, b)] where b != a + 1) of
+    channel's messages in the log, in the order logged. Garbage published by a test is
+    skipped: what does not decode, or (max_skew_s) carries a time far from when it was logged."""
+    decode = decode or auv.tick_t.decode
     seqs = []
     for e in lcm.EventLog(str(path), 'r'):
-        if e.channel != 'TICK':
+        if e.channel != channel:
             continue
         try:
-            t = auv.tick_t.decode(e.data)
-        except Exception:  # garbage published by the test: ValueError, struct.error, ...
+            m = decode(e.data)
+        except Exception:  # ValueError, struct.error, ...
             continue
-        # A random body that happens to decode has a time nowhere near the run's.
-        if abs(t.utime - e.timestamp) < 3600e6:
-            seqs.append(t.sequence)
-    missing = [(a, b) for a, b in zip(seqs, seqs[1:]) if b != a + 1]
-    assert seqs and not missing, 'ticks missing from the log: %s' % missing[:5]
+        if max_skew_s is None or abs(m.utime - e.timestamp) < max_skew_s * 1e6:
+            seqs.append(m.sequence)
+    return len(seqs), [(a, b) for a, b in zip(seqs, seqs[1:]) if b != a + 1]
+
+
+def assert_log_complete(path):
+    """The behavior's ticks are numbered: every one of them is in the log."""
+    # A random body that happens to decode has a time nowhere near the run's.
+    n, missing = numbered_gaps(path, max_skew_s=3600)
+    assert n and not missing, 'ticks missing from the log: %s' % missing[:5]
 
 
 def run_demo(tmp_path, lcm_url, during):

@@ -121,6 +121,24 @@ static void malformed_environment_is_reported(void **state)
     unsetenv("AUV_EPOCH_US");
 }
 
+/* Times from messages may be anything: differences saturate, and a stamp from
+ * the future keeps a message fresh no longer than max_age after it came. */
+static void differences_of_message_times_saturate(void **state)
+{
+    (void)state;
+    assert_true(auv_clock_since(1000, 400) == 600);
+    assert_true(auv_clock_since(400, 1000) == -600);
+    assert_true(auv_clock_since(INT64_MAX, -5) == INT64_MAX);
+    assert_true(auv_clock_since(1797240089526238LL, INT64_MIN + 7) == INT64_MAX);
+    assert_true(auv_clock_since(-10, INT64_MAX) == INT64_MIN);
+    int64_t now = 5000000;
+    assert_true(auv_clock_fresh(now, now - 100, now - 50, 500));
+    assert_false(auv_clock_fresh(now, now - 600, now - 50, 500));      /* stamped too long ago */
+    assert_true(auv_clock_fresh(now, now + 3600000000LL, now - 400, 500)); /* future stamp, just came */
+    assert_false(auv_clock_fresh(now, now + 3600000000LL, now - 600, 500)); /* ... but not for ever */
+    assert_false(auv_clock_fresh(now, INT64_MIN, now, 500));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -130,6 +148,7 @@ int main(void)
         cmocka_unit_test(set_warp_keeps_time_continuous),
         cmocka_unit_test(replay_takes_time_from_messages),
         cmocka_unit_test(malformed_environment_is_reported),
+        cmocka_unit_test(differences_of_message_times_saturate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
