@@ -74,11 +74,11 @@ FUZZERS   := $(patsubst test/fuzz/%,build/fuzz/%,$(basename $(FUZZ_SRC)))
 JAR       := $(BUILD)/share/auv-lcmtypes.jar
 
 .PHONY: all build-all deps test test-unit test-py run bench-lcm spy fuzz fuzz-build clean \
-        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load replay plot test-faults
+        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot test-faults
 
 # Public targets run the set-up, then a second make that sees the installed
 # packages when it parses (pkg-config is read then).
-all test run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load spy fuzz replay test-faults: deps
+all test run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind spy fuzz replay test-faults: deps
 deps:
 	@script/deps
 all:
@@ -182,6 +182,10 @@ spy:
 bench-control bench-sim bench-vision bench-sensors bench-load:
 	@$(MAKE) --no-print-directory build-all
 	$(PYTHON) bench/$(subst bench-,,$@)/run --build $(BUILD)
+# The demo mission with our processes under valgrind's memcheck (script/valgrind-mission).
+valgrind:
+	@$(MAKE) --no-print-directory build-all
+	$(PYTHON) script/valgrind-mission --build $(BUILD)
 
 # ---------------------------------------------------------------- fuzzing
 # The whole library again, built by clang with the fuzzer's coverage and ASan/UBSan,

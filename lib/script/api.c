@@ -478,8 +478,13 @@ int auv_type_method(auv_native_type *t, const char *name, int arity, auv_native_
 
 int auv_vm_new_native(auv_vm *vm, auv_native_type *t, auv_value *out, void **data)
 {
+    return auv_vm_new_native_holding(vm, t, 0, out, data);
+}
+
+int auv_vm_new_native_holding(auv_vm *vm, auv_native_type *t, size_t held, auv_value *out, void **data)
+{
     size_t head = (sizeof(ObjNative) + 15) & ~(size_t)15;
-    ObjNative *n = scr_vm_alloc_obj(vm, OBJ_NATIVE, head + t->size);
+    ObjNative *n = scr_vm_alloc_obj_holding(vm, OBJ_NATIVE, head + t->size, held);
     if (!n) return AUV_ERR_RUNTIME;
     n->type = t;
     n->data = (char *)n + head;

@@ -237,6 +237,9 @@ uint32_t scr_hash_bytes(const char *s, size_t n);
 
 /* heap (gc.c) */
 void *scr_vm_alloc_obj(auv_vm *vm, ObjKind kind, size_t size);
+/* The same, counting `held` more bytes (host memory the object owns) in the heap's
+ * size: toward the collector's next run and the memory cap. */
+void *scr_vm_alloc_obj_holding(auv_vm *vm, ObjKind kind, size_t size, size_t held);
 ObjString *scr_vm_new_string(auv_vm *vm, const char *s, size_t len);
 ObjList *scr_vm_new_list(auv_vm *vm, uint32_t cap);
 bool scr_vm_list_push(auv_vm *vm, ObjList *l, Value v);

@@ -26,19 +26,21 @@ bool scr_vm_reserve(auv_vm *vm, size_t more)
 
 void scr_vm_unreserve(auv_vm *vm, size_t less) { vm->bytes -= less < vm->bytes ? less : vm->bytes; }
 
-void *scr_vm_alloc_obj(auv_vm *vm, ObjKind kind, size_t size)
+void *scr_vm_alloc_obj_holding(auv_vm *vm, ObjKind kind, size_t size, size_t held)
 {
-    if (!make_room(vm, size)) return NULL;
+    if (held > UINT32_MAX - size || !make_room(vm, size + held)) return NULL;
     Obj *o = malloc(size);
     if (!o) return NULL;
     o->kind = (uint8_t)kind;
     o->marked = 0;
-    o->size = (uint32_t)size;
+    o->size = (uint32_t)(size + held);
     o->next = vm->objects;
     vm->objects = o;
-    vm->bytes += size;
+    vm->bytes += size + held;
     return o;
 }
+
+void *scr_vm_alloc_obj(auv_vm *vm, ObjKind kind, size_t size) { return scr_vm_alloc_obj_holding(vm, kind, size, 0); }
 
 ObjString *scr_vm_new_string(auv_vm *vm, const char *s, size_t len)
 {

@@ -172,6 +172,10 @@ int auv_type_member(auv_native_type *t, const char *name, auv_getter_fn get, auv
 int auv_type_method(auv_native_type *t, const char *name, int arity, auv_native_fn fn, void *ud);
 /* A new instance: *data points to its zeroed host data. */
 int auv_vm_new_native(auv_vm *vm, auv_native_type *t, auv_value *out, void **data);
+/* The same for an instance whose host data will own `held` bytes more (a camera
+ * frame, say): they count in the heap's size, so the collector runs as often as
+ * that memory needs and the memory cap holds it too. */
+int auv_vm_new_native_holding(auv_vm *vm, auv_native_type *t, size_t held, auv_value *out, void **data);
 /* The host data of a native value of type t, or NULL. */
 void *auv_native_data(auv_value v, const auv_native_type *t);
 

@@ -436,7 +436,10 @@ auv_value vehicle_image(mission *m, const auv_frame_event_t *frame)
 {
     auv_value v;
     void *data;
-    if (auv_vm_new_native(m->vm, m->image_type, &v, &data)) return auv_null();
+    /* The frame's copy is counted in the VM's heap: a frame is some 50 kB against a
+     * native's hundred bytes, and uncounted they piled up between collections. */
+    size_t held = (size_t)auv_frame_event_t_encoded_size(frame);
+    if (auv_vm_new_native_holding(m->vm, m->image_type, held, &v, &data)) return auv_null();
     ((image_data *)data)->frame = auv_frame_event_t_copy(frame);
     return v;
 }
@@ -451,7 +454,8 @@ auv_value vehicle_ping(mission *m, const auv_ping_t *ping)
 {
     auv_value v;
     void *data;
-    if (auv_vm_new_native(m->vm, m->ping_type, &v, &data)) return auv_null();
+    if (auv_vm_new_native_holding(m->vm, m->ping_type, (size_t)auv_ping_t_encoded_size(ping), &v, &data))
+        return auv_null();
     ((ping_data *)data)->ping = auv_ping_t_copy(ping);
     return v;
 }

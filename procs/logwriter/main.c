@@ -161,6 +161,17 @@ int main(int argc, char **argv)
         auv_proc_free(p);
         return 73;
     }
+    /* lcm-logger blocks on a full FIFO, and messages it cannot take meanwhile are
+     * lost: the pipe gets the largest buffer the system allows (1 MB by default,
+     * some twenty camera frames) rather than 64 kB. */
+    int pipe_max = 1 << 20;
+    FILE *f = fopen("/proc/sys/fs/pipe-max-size", "r");
+    if (f) {
+        if (fscanf(f, "%d", &pipe_max) != 1) pipe_max = 1 << 20;
+        fclose(f);
+    }
+    if (fcntl(w.in_fd, F_SETPIPE_SZ, pipe_max) < 0)
+        auv_warn(w.fifo, "cannot enlarge the FIFO to %d bytes: %s", pipe_max, strerror(errno));
     auv_proc_watch_fd(p, w.in_fd, POLLIN, on_fifo, &w);
     auv_proc_add_timer(p, 500000, on_retry, &w);
     status = auv_proc_run(p);

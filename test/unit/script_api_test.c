@@ -8,6 +8,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "script/script.h"
@@ -220,6 +221,46 @@ static void test_natives_and_native_types(void **state)
     auv_vm_free(vm);
 }
 
+/* Host memory a native owns counts in the heap: the collector runs when it
+ * adds up (the behavior's camera frames), and the cap holds it. */
+static int g_held_live;
+static void free_held(void *d)
+{
+    free(*(void **)d);
+    g_held_live--;
+}
+
+static void test_native_holding_host_memory_is_collected(void **state)
+{
+    (void)state;
+    auv_vm_options o = {.budget = 1000000, .memory_limit = 8u << 20};
+    auv_vm *vm = auv_vm_new(&o);
+    assert_non_null(vm);
+    auv_native_type *t = auv_vm_register_type(vm, "frame", sizeof(void *), free_held);
+    size_t before = auv_vm_memory(vm);
+    auv_value v;
+    void **data;
+    assert_int_equal(auv_vm_new_native_holding(vm, t, 50000, &v, (void **)&data), AUV_OK);
+    *data = malloc(50000);
+    g_held_live = 1;
+    assert_true(auv_vm_memory(vm) >= before + 50000);
+    /* A thousand frames of 50 kB, none kept: 50 MB made, and the heap never holds more
+     * than a few MB of them (uncounted, all thousand would wait for one collection). */
+    int most = 0;
+    for (int i = 0; i < 1000; i++) {
+        assert_int_equal(auv_vm_new_native_holding(vm, t, 50000, &v, (void **)&data), AUV_OK);
+        *data = malloc(50000);
+        g_held_live++;
+        if (g_held_live > most) most = g_held_live;
+    }
+    assert_true(most < 80);
+    assert_true(auv_vm_memory(vm) < (4u << 20));
+    /* More than the cap in one object is refused. */
+    assert_int_not_equal(auv_vm_new_native_holding(vm, t, 9u << 20, &v, (void **)&data), AUV_OK);
+    auv_vm_free(vm);
+    assert_int_equal(g_held_live, 0);
+}
+
 static void test_handles_keep_objects_alive(void **state)
 {
     (void)state;
@@ -362,6 +403,7 @@ int main(void)
         cmocka_unit_test(test_runtime_error_has_place_and_stack_and_vm_goes_on),
         cmocka_unit_test(test_objects_methods_and_members),
         cmocka_unit_test(test_natives_and_native_types),
+        cmocka_unit_test(test_native_holding_host_memory_is_collected),
         cmocka_unit_test(test_handles_keep_objects_alive),
         cmocka_unit_test(test_limits_are_errors_and_vm_stays_usable),
         cmocka_unit_test(test_several_vms_are_independent),
