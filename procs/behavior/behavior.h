@@ -64,6 +64,7 @@ typedef struct mission {
     int32_t event_seq;
     auv_tick_t *held_tick;       /* replay: a tick whose inputs have not all arrived yet */
     int64_t *errors, *ticks, *dropped_inputs, *publish_failures;
+    int64_t *vm_bytes;           /* the script heap, in the heartbeat (make bench-load watches it) */
 
     /* native types */
     auv_native_type *robot_type, *image_type, *ping_type, *bin_type, *compiled_type;

@@ -212,6 +212,7 @@ int main(int argc, char **argv)
     m.dropped_inputs = auv_proc_counter(p, "dropped_inputs");
     m.publish_failures = auv_proc_counter(p, "publish_failures");
     m.foreign_ticks = auv_proc_counter(p, "foreign_ticks");
+    m.vm_bytes = auv_proc_counter(p, "vm_bytes");
     if (!m.mission_path) {
         auv_error("behavior", "no mission: give --mission FILE.auv or behavior.mission in the configuration");
         auv_proc_free(p);

@@ -196,6 +196,7 @@ void mission_on_tick(mission *m, const auv_tick_t *tick)
 {
     if (m->finished) return;
     (*m->ticks)++;
+    *m->vm_bytes = (int64_t)auv_vm_memory(m->vm);
     m->event_utime = tick->utime;
     m->robot = tick->state;
     if (!m->started) {

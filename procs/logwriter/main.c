@@ -102,7 +102,8 @@ static void take(writer *w, const char *buf, size_t n)
     w->len += n;
 }
 
-/* Reads everything the FIFO holds now, then writes what it can. */
+/* Reads everything the FIFO holds now, writing as it goes (so that memory holds
+ * one read's worth, unless the file is refusing), then writes what it can. */
 static void on_fifo(auv_proc *p, int fd, short revents, void *user)
 {
     (void)p;
@@ -110,7 +111,10 @@ static void on_fifo(auv_proc *p, int fd, short revents, void *user)
     writer *w = user;
     char buf[65536];
     ssize_t n;
-    while ((n = read(fd, buf, sizeof buf)) > 0) take(w, buf, (size_t)n);
+    while ((n = read(fd, buf, sizeof buf)) > 0) {
+        take(w, buf, (size_t)n);
+        if (!w->failing) flush_pending(w);
+    }
     flush_pending(w);
 }
 

@@ -31,6 +31,7 @@ struct Camera {
     bool on = false;
     double period = 0.1;     // simulated seconds between frames
     double next = 0;
+    int64_t last_wall_us = 0;  // when its last frame was asked for (the wall-clock cap)
     int32_t sequence = 0;
 };
 
@@ -65,6 +66,7 @@ struct sim_cameras {
     uint32_t seed;
     lcm_t *lcm;
     double default_rate;
+    double max_wall_rate;    // frames per wall-clock second at most, whatever the warp
     double render_scale;     // lib/scene's Look::scale: the share of the camera's size drawn
     Camera cams[N_CAMERAS];
     std::unique_ptr<auv::scene::Renderer> renderer;
@@ -156,6 +158,13 @@ sim_cameras *sim_cameras_new(const auv_pool *pool, const auv_config *cfg, uint32
         return nullptr;
     }
     c->default_rate = rate;
+    double wall_rate = 30;
+    if (auv_config_real(cfg, "sim.camera_max_wall_rate", wall_rate, &wall_rate) == AUV_CONFIG_TYPE ||
+        !(wall_rate > 0 && wall_rate <= 1000)) {
+        std::snprintf(err, errlen, "sim.camera_max_wall_rate must be a rate in (0, 1000] frames a wall second");
+        return nullptr;
+    }
+    c->max_wall_rate = wall_rate;
     double scale = 0.5;
     if (auv_config_real(cfg, "sim.camera_scale", scale, &scale) == AUV_CONFIG_TYPE || !(scale >= 0.1 && scale <= 1)) {
         std::snprintf(err, errlen, "sim.camera_scale must be a share of the image in [0.1, 1]");
@@ -203,6 +212,16 @@ void sim_cameras_update(sim_cameras *c, const sim_world *w, int64_t utime)
         Camera &cam = c->cams[i];
         if (!cam.on || w->time + 1e-9 < cam.next) continue;
         cam.next = cam.next + cam.period < w->time ? w->time + cam.period : cam.next + cam.period;
+        /* At a high warp a camera's frames would come faster than a machine draws,
+         * compresses, sends, detects and logs them: past max_wall_rate the frame is
+         * not taken (the camera gives fewer frames per simulated second), so the
+         * rest of the simulation keeps its pace. */
+        int64_t wall = auv_clock_mono_us();
+        if (cam.last_wall_us && wall - cam.last_wall_us < int64_t(1e6 / c->max_wall_rate)) {
+            c->skipped++;
+            continue;
+        }
+        cam.last_wall_us = wall;
         {
             std::lock_guard<std::mutex> lock(c->mutex);
             Job &job = c->jobs[i];
