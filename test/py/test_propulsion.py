@@ -187,27 +187,25 @@ def test_stale_state_zeroes_within_limit(prop, bus):
     assert prop.log().count('stale state') == 1
 
 
+def thrust_on(bus, s):
+    """Publishes the state s; the THRUST computed on it."""
+    n = bus.count('THRUST')
+    bus.publish('STATE', s)
+    return bus.wait('THRUST', lambda m: m.state_utime == s.utime, start=n)[1]
+
+
 @pytest.mark.parametrize('flag', ['position_valid', 'heading_valid', 'depth_valid'])
 def test_state_not_known_zeroes_at_once(prop, bus, flag):
     bus.publish('HEARTBEAT', heartbeat())
     bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
-    n = bus.count('THRUST')
-    s = state()
-    bus.publish('STATE', s)
-    _, m = bus.wait('THRUST', lambda m: m.state_utime == s.utime, start=n)
-    assert not zero(m)
+    assert not zero(thrust_on(bus, state()))
     # A fresh state that does not know where the vehicle is: zero on that very state.
-    n = bus.count('THRUST')
     s = state()
     setattr(s, flag, False)
-    bus.publish('STATE', s)
-    _, m = bus.wait('THRUST', lambda m: m.state_utime == s.utime, start=n)
+    m = thrust_on(bus, s)
     assert zero(m) and 'not known' in m.reason
     # A valid one again: following the request.
-    n = bus.count('THRUST')
-    s = state()
-    bus.publish('STATE', s)
-    _, m = bus.wait('THRUST', lambda m: m.state_utime == s.utime, start=n)
+    m = thrust_on(bus, state())
     assert not zero(m) and m.reason == ''
 
 
@@ -216,11 +214,9 @@ def test_state_with_not_a_number_zeroes_at_once(prop, bus, field):
     """Found by fuzz_lcm_handlers: valid flags over a NaN must not reach the control law."""
     bus.publish('HEARTBEAT', heartbeat())
     bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
-    n = bus.count('THRUST')
     s = state()
     setattr(s, field, [0.0, float('nan'), -1.0] if field == 'position' else float('nan'))
-    bus.publish('STATE', s)
-    _, m = bus.wait('THRUST', lambda m: m.state_utime == s.utime, start=n)
+    m = thrust_on(bus, s)
     assert zero(m) and 'not a number' in m.reason
     assert all(math.isfinite(v) for v in m.voltage)
 
