@@ -11,6 +11,11 @@
 #include <string>
 #include <thread>
 
+#include <cerrno>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include "auv_camera_cmd_t.h"
 #include "auv_frame_event_t.h"
 #include "clock/clock.h"
@@ -24,6 +29,7 @@ enum { FRONT = 0, DOWN = 1, N_CAMERAS = 2 };
 const char *const kNames[N_CAMERAS] = {"front", "down"};
 const char *const kChannels[N_CAMERAS] = {"SIM_FRAME_FRONT", "SIM_FRAME_DOWN"};
 const int kJpegQuality = 90;
+const int kRenderNice = 5;
 const size_t kMaxFrameBytes = 60000;
 
 struct Camera {
@@ -128,6 +134,11 @@ void sim_cameras::render_one(int i, const Job &job)
 
 void sim_cameras::run()
 {
+    /* Drawing frames is the simulator's heavy work and stands for no computer of the
+     * vehicle's: this thread alone yields (Linux nices a thread), so that the devices
+     * it plays (the DAC module's Modbus answers, the serial lines) keep their pace. */
+    if (setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), kRenderNice) != 0)
+        auv_warn("sim", "cannot lower the camera thread's priority: %s", std::strerror(errno));
     std::unique_lock<std::mutex> lock(mutex);
     for (;;) {
         wake.wait(lock, [&] { return stopping || jobs[FRONT].pending || jobs[DOWN].pending; });
