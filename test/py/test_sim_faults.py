@@ -36,21 +36,22 @@ def test_dac_down_then_back_on_the_same_port(bin_path, run_dir, proc_env, lcm_ur
     with Sim(bin_path('sim'), run_dir, proc_env, warp=WARP) as sim:
         port = sim.modbus_port()
         client = socket.create_connection(('127.0.0.1', port), timeout=2)
-        inject(lcm_url, 'dac_down', 'dac', duration=5.0)  # 1 s of wall time at warp 5
+        # 2 s of wall time at warp 5: room for a loaded machine between the drop and the check.
+        inject(lcm_url, 'dac_down', 'dac', duration=10.0)
         # The connected client is dropped, and nobody else gets in.
-        client.settimeout(1)
+        client.settimeout(2)
         try:
             assert client.recv(16) == b''
         except ConnectionResetError:
             pass
         assert not connects(port)
-        deadline = time.monotonic() + 3
+        deadline = time.monotonic() + 4
         while not connects(port):
             assert time.monotonic() < deadline, 'the Modbus server did not come back on %d' % port
             time.sleep(0.05)
-        assert time.monotonic() - (deadline - 3) > 0.5  # not before its time
+        assert time.monotonic() - (deadline - 4) > 1.0  # not before its time
         events = (run_dir / 'events.log').read_text()
-        assert 'fault: dac_down dac (5.000 s' in events
+        assert 'fault: dac_down dac (10.000 s' in events
         assert 'fault over: Modbus server back on tcp://127.0.0.1:%d' % port in events
 
 
