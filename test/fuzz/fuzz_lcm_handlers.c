@@ -23,6 +23,7 @@
 #include <errno.h>
 #include <limits.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -315,6 +316,10 @@ int main(int argc, char **argv)
         }
     /* Errors are published on LCM as well; here they would pile up unread. */
     auv_log_set_lcm(NULL);
+    /* lib/proc caught SIGINT and SIGTERM for the processes; libFuzzer keeps a handler it
+     * finds, so without this it would not stop on SIGINT (script/fuzz-run's budget). */
+    signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
 
     /* Unless told otherwise: the processes' stderr closed, and no leak search
      * after every input (a process keeps state from one message to the next,
