@@ -165,6 +165,29 @@ bool auv_clock_fresh(int64_t now, int64_t stamped, int64_t received, int64_t max
     return auv_clock_since(now, stamped) <= max_age && auv_clock_since(now, received) <= max_age;
 }
 
+int64_t auv_device_clock_map(auv_device_clock *c, int64_t device_utime, int64_t arrival, int64_t max_step,
+                             int64_t max_drift)
+{
+    if (c->anchored) {
+        int64_t step = auv_clock_since(device_utime, c->last_device);
+        if (step > 0 && step <= max_step) {
+            int64_t mapped = c->last_mapped + step;
+            int64_t lag = auv_clock_since(arrival, mapped);
+            if (lag >= -max_drift && lag <= max_drift) {
+                int64_t slew = step / 100;
+                mapped += lag > slew ? slew : lag < -slew ? -slew : lag;
+                c->last_device = device_utime;
+                c->last_mapped = mapped;
+                return mapped;
+            }
+        }
+    }
+    c->anchored = true;
+    c->last_device = device_utime;
+    c->last_mapped = arrival;
+    return arrival;
+}
+
 int64_t auv_clock_real_us(int64_t clock_us)
 {
     if (auv_clock_replay() || clock_us <= 0) return 0;

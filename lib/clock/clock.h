@@ -57,6 +57,25 @@ int64_t auv_clock_since(int64_t now, int64_t then);
  * than max_age after it came. */
 bool auv_clock_fresh(int64_t now, int64_t stamped, int64_t received, int64_t max_age);
 
+/* A device's own clock (an instrument's RTC) carried onto this one, to time its
+ * samples by when they were measured rather than when they were read. Samples read
+ * together (a late read, a backlog in the line's buffer) keep the device's spacing,
+ * where their arrival times would be microseconds apart and any rate taken from
+ * them absurd. The timeline starts at an arrival; each step is the device's own,
+ * slewed toward the arrivals by at most 1% of it (so a device clock that runs fast
+ * or slow is followed, and no interval is off by more than 1%). It starts again at
+ * the arrival when the device's clock stands still or goes back, steps more than
+ * max_step, or strays more than max_drift from the arrivals. */
+typedef struct {
+    int64_t last_device; /* the device's time of the last sample */
+    int64_t last_mapped; /* and its time on this clock */
+    bool anchored;
+} auv_device_clock;
+
+/* This clock's time of a sample stamped device_utime by the device, read at arrival. */
+int64_t auv_device_clock_map(auv_device_clock *c, int64_t device_utime, int64_t arrival, int64_t max_step,
+                             int64_t max_drift);
+
 /* Wall-clock microseconds to wait for a clock-time duration (0 in replay mode). */
 int64_t auv_clock_real_us(int64_t clock_us);
 /* Sleeps for a clock-time duration; returns at once in replay mode. */

@@ -37,6 +37,11 @@ static double rate_step(nav_rate *r, double delta, double value, int64_t utime)
         r->last_utime = utime;
         return r->rate;
     }
+    /* Samples closer than this to the last one taken are left for the next: over a few
+     * microseconds (two read in one batch) the difference is the timing's noise, not
+     * the motion. */
+    if (utime - r->last_utime < NAV_RATE_MIN_SPAN_US)
+        return r->rate;
     double dt = (double)(utime - r->last_utime) * 1e-6;
     double raw = delta / dt;
     if (!r->have_rate) {

@@ -35,7 +35,9 @@ typedef struct {
 
 void nav_rate_init(nav_rate *r, double time_constant_s);
 /* Adds a sample and returns the filtered rate (0 until two samples have come).
- * A sample at or before the previous one's time only replaces the value. */
+ * A sample at or before the previous one's time only replaces the value; one less
+ * than NAV_RATE_MIN_SPAN_US after it is not taken (the next difference spans it). */
+#define NAV_RATE_MIN_SPAN_US 20000
 double nav_rate_update(nav_rate *r, double value, int64_t utime);
 /* The same for an angle in radians: differences are wrapped to (-pi, pi]. */
 double nav_rate_update_angle(nav_rate *r, double angle, int64_t utime);

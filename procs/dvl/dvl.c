@@ -15,6 +15,12 @@
 #endif
 #define DEG (M_PI / 180.0)
 #define STATE_PERIOD_US 100000 /* STATE at 10 Hz at least, also while the DVL is silent */
+/* The instrument's clock is taken up afresh when it steps further than this between
+ * two ensembles (it was set), or strays further than this from the arrivals (a
+ * backlog longer than that, a clock that stopped). Only the intervals matter to dead
+ * reckoning, and nav_update has its own max_gap for those it will integrate across. */
+#define INSTRUMENT_CLOCK_MAX_STEP_US 10000000
+#define INSTRUMENT_CLOCK_MAX_DRIFT_US 5000000
 
 static double mean_range(const pd0_ensemble *e)
 {
@@ -145,6 +151,9 @@ static void on_record(void *user, int status, const uint8_t *rec, size_t len)
     int64_t sample_time = now;
     if (serial_reader_is_recording(d->reader) && e.has_rtc)
         sample_time = e.rtc_utime;
+    else if (e.has_rtc)
+        sample_time = auv_device_clock_map(&d->instrument_clock, e.rtc_utime, now, INSTRUMENT_CLOCK_MAX_STEP_US,
+                                           INSTRUMENT_CLOCK_MAX_DRIFT_US);
     /* A clock that goes back or jumps (another recording, an RTC reset) only
      * restarts the integration: nav_update integrates no gap <= 0 or > max_gap. */
     d->nav_offset = sample_time - now;

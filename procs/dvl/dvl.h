@@ -8,6 +8,7 @@
 
 #include "auv_altitude_t.h"
 #include "auv_depth_t.h"
+#include "clock/clock.h"
 #include "nav/nav.h"
 #include "proc/proc.h"
 
@@ -26,8 +27,13 @@ typedef struct {
     pd0_ensemble last;
     int64_t last_utime;
     /* Dead reckoning runs on the samples' own time: the instrument's clock when a
-     * recording is replayed (fast or paced), the arrival time live. nav_offset is
-     * sample time minus clock time at the last sample, to age the estimate. */
+     * recording is replayed (fast or paced); live, the instrument's clock carried
+     * onto ours (ensembles read in one batch keep their spacing, or the yaw rate,
+     * and with it the lever-arm correction, would be a difference over
+     * microseconds), or the arrival time when the ensembles have no clock.
+     * nav_offset is sample time minus clock time at the last sample, to age the
+     * estimate. */
+    auv_device_clock instrument_clock;
     int64_t nav_offset;
     double dvl_altitude;
     /* inputs from other processes */

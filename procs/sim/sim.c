@@ -69,6 +69,9 @@ int sim_setup(sim_ctx *s, auv_proc *p)
     s->frames_skipped = auv_proc_counter(p, "frames_skipped");
     s->start_utime = auv_clock_now();
     sim_faults_init(s);
+    /* The DAC module's inputs hold a reading before the first client can ask (a
+     * client that connects within the first step would otherwise read zeros). */
+    sim_dac_sample(&s->dac, &s->world);
     if (sim_devices_write(auv_log_run_dir(), s->devices, s->n_devices, err, sizeof err)) {
         auv_error("sim-devices.conf", "%s", err);
         return -1;

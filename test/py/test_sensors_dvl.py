@@ -131,6 +131,51 @@ def test_dead_reckoning_and_depth_through_pty(bin_path, run_dir, proc_env, lcm_u
         dev.close()
 
 
+def test_ensembles_read_in_batches_keep_the_instruments_timing(bin_path, run_dir, proc_env, lcm_url, bus):
+    """The vehicle turns on the spot at 0.3 rad/s; the DVL, 0.25 m to the left of the
+    centre, moves at w x r. Its ensembles, 120 ms apart on its own clock, reach the process
+    six at a time (a late read, a backlog in the line): the yaw rate, and with it the
+    lever-arm correction, come from the instrument's clock, not from arrival times
+    microseconds apart (which once made the centre's velocity 80 m/s)."""
+    dev = Device(run_dir, 'dvl')
+    proc = Process(bin_path('dvl'), conf(dev.path), run_dir, proc_env, lcm_url)
+    try:
+        dev.read_until(b'CS\r', 5)
+        w, a, dt = 0.3, 3 * math.pi / 4, 0.12
+        vx, vy = -w * 0.25, 0.0  # the DVL's velocity in the vehicle frame (w x r, r = [0, 0.25])
+        fwd = math.cos(a) * vx + math.sin(a) * vy
+        left = -math.sin(a) * vx + math.cos(a) * vy
+        bt = [left * 1000, -fwd * 1000, 0, None]
+        n = 24
+        for batch in range(n // 6):
+            stream = b''
+            for k in range(batch * 6, batch * 6 + 6):
+                hundredths = round(k * dt * 100)
+                rtc = (26, 12, 14, 6, hundredths // 6000, hundredths // 100 % 60, hundredths % 100)
+                heading = 90.0 - math.degrees(w * k * dt)  # the compass turns clockwise as the vehicle turns left
+                stream += pd0_ensemble(k + 1, heading, bt_mm_s=bt, bt_range_cm=(350, 350, 350, 0), rtc=rtc)
+            dev.write(stream)
+            time.sleep(6 * dt)
+        dvls = bus.wait('DVL', lambda m: m.ensemble == n, timeout=5)
+        assert dvls, proc.output()
+        dvls = bus.get('DVL')
+        assert len(dvls) == n
+        # Within a batch, arrivals are close together; the velocities are still the centre's (0).
+        assert min(b.utime - a.utime for a, b in zip(dvls, dvls[1:])) < 20000
+        locked = [m for m in dvls if m.bottom_lock]
+        assert len(locked) >= n - 2
+        for m in locked:
+            assert math.hypot(m.velocity_vehicle[0], m.velocity_vehicle[1]) < 0.02, (m.ensemble, m.velocity_vehicle)
+        states = [s for s in bus.get('STATE') if s.heading_valid and s.dvl_utime >= dvls[2].utime]
+        assert states
+        for s in states:
+            assert abs(s.angular_velocity - w) < 0.03 * w, s.angular_velocity
+            assert math.hypot(s.velocity[0], s.velocity[1]) < 0.02
+    finally:
+        proc.stop()
+        dev.close()
+
+
 def test_device_disappears_and_returns(bin_path, run_dir, proc_env, lcm_url, bus):
     dev = Device(run_dir, 'dvl')
     proc = Process(bin_path('dvl'), conf(dev.path), run_dir, proc_env, lcm_url)

@@ -139,6 +139,46 @@ static void differences_of_message_times_saturate(void **state)
     assert_false(auv_clock_fresh(now, INT64_MIN, now, 500));
 }
 
+/* Ensembles 125 ms apart on the instrument's clock, which is an hour off ours. */
+static void device_clock_keeps_the_devices_spacing(void **state)
+{
+    (void)state;
+    const int64_t hour = 3600000000LL, step = 125000, max_step = 1000000, drift = 1000000;
+    auv_device_clock c = {0};
+    int64_t t0 = 50000000;
+    /* The first is taken at its arrival; read late in one batch, the next three keep 125 ms apart. */
+    assert_true(auv_device_clock_map(&c, hour, t0, max_step, drift) == t0);
+    int64_t late = t0 + 4 * step + 2000;
+    int64_t m1 = auv_device_clock_map(&c, hour + step, late, max_step, drift);
+    int64_t m2 = auv_device_clock_map(&c, hour + 2 * step, late + 40, max_step, drift);
+    int64_t m3 = auv_device_clock_map(&c, hour + 3 * step, late + 80, max_step, drift);
+    assert_true(m1 - t0 >= step && m1 - t0 <= step + step / 100);
+    assert_true(m2 - m1 >= step && m2 - m1 <= step + step / 100);
+    assert_true(m3 - m2 >= step && m3 - m2 <= step + step / 100);
+    /* A device clock 0.5% slow is followed (the slew is up to 1% a step), each step within 1%. */
+    int64_t dev = hour + 3 * step, arr = late + 80, m = m3;
+    for (int k = 0; k < 2000; k++) {
+        dev += step;
+        arr += step + step / 200;
+        int64_t next = auv_device_clock_map(&c, dev, arr, max_step, drift);
+        assert_true(next - m >= step - step / 100 && next - m <= step + step / 100);
+        m = next;
+    }
+    assert_true(llabs(arr - m) < step / 100);
+    /* A clock that stands still, goes back, or jumps: taken up afresh at the arrival. */
+    arr += step;
+    assert_true(auv_device_clock_map(&c, dev, arr, max_step, drift) == arr);
+    arr += step;
+    assert_true(auv_device_clock_map(&c, dev - hour, arr, max_step, drift) == arr);
+    arr += step;
+    assert_true(auv_device_clock_map(&c, dev + 2 * max_step, arr, max_step, drift) == arr);
+    /* A backlog older than max_drift: the arrival again, not a time seconds ago. */
+    int64_t d0 = dev + 2 * max_step;
+    for (int k = 1; k <= 20; k++)
+        m = auv_device_clock_map(&c, d0 + k * 100000, arr + 100, max_step, drift);
+    assert_true(llabs(m - (arr + 100)) <= drift);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -149,6 +189,7 @@ int main(void)
         cmocka_unit_test(replay_takes_time_from_messages),
         cmocka_unit_test(malformed_environment_is_reported),
         cmocka_unit_test(differences_of_message_times_saturate),
+        cmocka_unit_test(device_clock_keeps_the_devices_spacing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

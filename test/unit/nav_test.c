@@ -271,6 +271,15 @@ static void test_rate_filter(void **state)
     nav_rate_update_angle(&a, 179 * M_PI / 180, 0);
     double w = nav_rate_update_angle(&a, -179 * M_PI / 180, 1000000);
     assert_true(fabs(w - 2 * M_PI / 180) < 1e-9);
+    /* Headings read in one batch, microseconds apart: no rate from their difference;
+     * the next one far enough on spans them. */
+    nav_rate b;
+    nav_rate_init(&b, 0.0);
+    nav_rate_update_angle(&b, 0.0, 0);
+    assert_true(fabs(nav_rate_update_angle(&b, 0.05, 125000) - 0.4) < 1e-9);
+    assert_true(fabs(nav_rate_update_angle(&b, 0.10, 125100) - 0.4) < 1e-9);
+    assert_true(fabs(nav_rate_update_angle(&b, 0.15, 125200) - 0.4) < 1e-9);
+    assert_true(fabs(nav_rate_update_angle(&b, 0.20, 500000) - 0.4) < 1e-9);
     /* Out-of-order time does not divide by zero. */
     double same = nav_rate_update_angle(&a, 0.0, 1000000);
     assert_true(isfinite(same));
