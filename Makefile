@@ -72,6 +72,7 @@ TESTS     := $(patsubst test/unit/%,$(BUILD)/test/%,$(basename $(TEST_SRC)))
 FUZZ_SRC  := $(wildcard test/fuzz/fuzz_*.c test/fuzz/fuzz_*.cpp)
 FUZZERS   := $(patsubst test/fuzz/%,build/fuzz/%,$(basename $(FUZZ_SRC)))
 JAR       := $(BUILD)/share/auv-lcmtypes.jar
+LOGGER_QUEUE := $(BUILD)/lib/auv-logger-queue.so
 
 .PHONY: all build-all deps test test-unit test-py run bench-lcm spy fuzz fuzz-build clean \
         bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot test-faults
@@ -84,7 +85,7 @@ deps:
 all:
 	@$(MAKE) --no-print-directory build-all
 
-build-all: $(GEN_STAMP) $(LIBAUV) $(BINS) $(TESTS) $(JAR)
+build-all: $(GEN_STAMP) $(LIBAUV) $(BINS) $(TESTS) $(JAR) $(LOGGER_QUEUE)
 
 # ---------------------------------------------------------------- message types
 # One generator for every language: Debian's lcm-gen, the same version as liblcm.
@@ -129,6 +130,12 @@ $(BUILD)/bin/auv-$(1): $(patsubst %,$(BUILD)/obj/%.o,$(wildcard procs/$(1)/*.c p
 	$(CXX) $(LDFLAGS) -o $$@ $$^ $(LDLIBS)
 endef
 $(foreach p,$(sort $(PROCS)),$(eval $(call PROC_RULE,$(p))))
+
+# Preloaded into lcm-logger (a program not built here): never with the sanitizers, whose
+# runtime must come first in a process.
+$(LOGGER_QUEUE): procs/logwriter/logger_queue/logger_queue.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c11 $(OPT) $(WARN) $(CPPFLAGS) -fPIC -shared -o $@ $< -ldl -llcm
 
 $(BUILD)/test/%: $(BUILD)/obj/test/unit/%.c.o $(LIBAUV)
 	@mkdir -p $(dir $@)
@@ -200,7 +207,7 @@ FUZZ_CPPFLAGS = -D_DEFAULT_SOURCE -D_GNU_SOURCE -Ilib -Ibuild/gen/c -Ibuild/gen/
 -include $(shell find build/fuzz/obj -name '*.d' 2>/dev/null)
 FUZZ_OBJ := $(patsubst %,build/fuzz/obj/%.o,$(LIB_SRC)) \
             $(patsubst lcmtypes/%.lcm,build/fuzz/obj/gen/auv_%.c.o,$(LCMTYPES)) build/fuzz/obj/gen/auv_wire_check.c.o
-FUZZ_RUN := $(if $(FUZZ),build/fuzz/fuzz_$(FUZZ),$(FUZZERS))
+FUZZ_RUN := $(if $(FUZZ),$(addprefix build/fuzz/fuzz_,$(FUZZ)),$(FUZZERS))
 fuzz:
 	@$(MAKE) --no-print-directory BUILD=build $(GEN_STAMP)
 	@$(MAKE) --no-print-directory fuzz-build

@@ -23,6 +23,19 @@ def bin_path(name):
     return str(build_dir() / 'bin' / ('auv-' + name))
 
 
+def logger_env(env):
+    """The environment to start lcm-logger in: with auv-logger-queue.so preloaded
+    (procs/logwriter/logger_queue), which deepens its subscription's queue beyond
+    liblcm's 30 messages, past which liblcm drops what arrives. None when the build
+    has no such file."""
+    queue = build_dir() / 'lib' / 'auv-logger-queue.so'
+    if not queue.exists():
+        return None
+    out = dict(env)
+    out['LD_PRELOAD'] = ' '.join(x for x in (env.get('LD_PRELOAD', ''), str(queue)) if x)
+    return out
+
+
 class ConfigError(Exception):
     pass
 

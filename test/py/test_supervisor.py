@@ -35,6 +35,43 @@ main() {
 '''
 
 
+def test_the_logger_keeps_a_burst_it_could_not_handle_at_once(tmp_path, lcm_url):
+    """lcm-logger as the supervisor starts it (auvtools.logger_env) keeps every message of
+    a burst that arrived while it was stopped; liblcm alone keeps 30 queued for its one
+    subscription and drops the rest, which once lost TICKs from a mission's log at warp 20."""
+    import lcm
+    sys.path.insert(0, os.path.join(ROOT, 'script', 'lib'))
+    import auvtools
+
+    def logged(env, n=3000):
+        log = tmp_path / 'burst.lcmlog'
+        url = lcm_url + '&recv_buf_size=%d' % (64 << 20)
+        p = subprocess.Popen(['lcm-logger', '-q', '-f', '--lcm-url=' + url, str(log)], env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            time.sleep(0.5)
+            lc = lcm.LCM(lcm_url)
+            os.kill(p.pid, signal.SIGSTOP)
+            for i in range(n):
+                lc.publish('BURST', i.to_bytes(4, 'big') * 8)
+            os.kill(p.pid, signal.SIGCONT)
+            time.sleep(1.5)
+        finally:
+            os.kill(p.pid, signal.SIGCONT)
+            p.send_signal(signal.SIGINT)
+            p.wait(10)
+        got = [int.from_bytes(e.data[:4], 'big') for e in lcm.EventLog(str(log), 'r') if e.channel == 'BURST']
+        log.unlink()
+        return got
+
+    env = auvtools.logger_env(dict(os.environ))
+    assert env is not None, 'the build has no auv-logger-queue.so'
+    assert logged(env) == list(range(3000))
+    plain = dict(os.environ)
+    plain.pop('LD_PRELOAD', None)
+    assert len(logged(plain)) < 3000  # what the preload is for
+
+
 def start(tmp_path, lcm_url, x=3, warp=20, extra=()):
     m = tmp_path / 'mission.auv'
     m.write_text(MISSION % {'x': x})
