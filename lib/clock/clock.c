@@ -102,7 +102,14 @@ int64_t auv_clock_now(void)
     ensure_ready();
     if (atomic_load(&g_clock.replay))
         return atomic_load(&g_clock.replay_now);
-    int64_t wall = auv_clock_wall_us();
+    return auv_clock_at_wall(auv_clock_wall_us());
+}
+
+int64_t auv_clock_at_wall(int64_t wall)
+{
+    ensure_ready();
+    if (atomic_load(&g_clock.replay))
+        return atomic_load(&g_clock.replay_now);
     int64_t aw = atomic_load(&g_clock.anchor_wall);
     int64_t an = atomic_load(&g_clock.anchor_now);
     double warp = atomic_load(&g_clock.warp);

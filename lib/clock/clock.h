@@ -31,6 +31,9 @@ int auv_clock_init_from_env(char *err, unsigned errlen);
 
 /* Microseconds of clock time: warped wall time, or the replayed time. */
 int64_t auv_clock_now(void);
+/* The clock time at a given wall time (auv_clock_wall_us), such as a kernel's
+ * receive timestamp: now() is auv_clock_at_wall(wall now). In replay mode, now. */
+int64_t auv_clock_at_wall(int64_t wall_us);
 /* Seconds of clock time since the epoch (the run's start). */
 double auv_clock_elapsed(void);
 /* The unwarped wall clock and the monotonic clock, microseconds: for log stamps and

@@ -6,6 +6,8 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "log/log.h"
@@ -82,6 +84,10 @@ int sim_dac_accept(sim_dac *d)
 {
     int fd = accept(d->listen_fd, NULL, NULL);
     if (fd < 0) return -1;
+    /* The kernel stamps what arrives (sim_dac_arrival_wall_us). */
+    int on = 1;
+    if (setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) < 0)
+        auv_warn(d->address, "no receive timestamps (%s): writes take effect when read", strerror(errno));
     for (int i = 0; i < SIM_DAC_MAX_CLIENTS; i++)
         if (d->clients[i] < 0) {
             d->clients[i] = fd;
@@ -97,6 +103,26 @@ void sim_dac_drop(sim_dac *d, int fd)
     for (int i = 0; i < SIM_DAC_MAX_CLIENTS; i++)
         if (d->clients[i] == fd) d->clients[i] = -1;
     close(fd);
+}
+
+int64_t sim_dac_arrival_wall_us(int fd)
+{
+    char byte;
+    struct iovec iov = {&byte, 1};
+    union {
+        char buf[CMSG_SPACE(sizeof(struct timespec))];
+        struct cmsghdr align;
+    } control;
+    struct msghdr msg = {.msg_iov = &iov, .msg_iovlen = 1, .msg_control = control.buf,
+                         .msg_controllen = sizeof control.buf};
+    if (recvmsg(fd, &msg, MSG_PEEK | MSG_DONTWAIT) <= 0) return -1;
+    for (struct cmsghdr *c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c))
+        if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMPNS) {
+            struct timespec ts;
+            memcpy(&ts, CMSG_DATA(c), sizeof ts);
+            return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+        }
+    return -1;
 }
 
 int sim_dac_serve(sim_dac *d, int fd)

@@ -48,6 +48,9 @@ void sim_dac_drop(sim_dac *d, int fd);
  * output (the caller applies them), 0 when not, -1 when the client has gone
  * (its fd is closed: stop watching it). */
 int sim_dac_serve(sim_dac *d, int fd);
+/* When the request waiting on a client's socket arrived, wall clock (the kernel's receive
+ * timestamp, auv_clock_wall_us's clock), or -1 when it cannot say. */
+int64_t sim_dac_arrival_wall_us(int fd);
 /* Fault injection: stops listening and closes every client; the outputs go to
  * 0 V and the coils off (the caller applies them), as a module that is gone. The
  * caller stops watching the fds first. */

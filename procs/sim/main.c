@@ -50,8 +50,7 @@ static int render_bench(sim_ctx *s, int frames)
 static void on_tick(auv_proc *p, void *user)
 {
     (void)p;
-    sim_ctx *s = user;
-    sim_advance(s, auv_clock_now());
+    sim_tick(user);
 }
 
 int main(int argc, char **argv)

@@ -105,11 +105,30 @@ static void on_dac_client(auv_proc *p, int fd, short revents, void *user)
 {
     (void)revents;
     sim_ctx *s = user;
-    /* Bring the world up to now first, so the outputs change at the right instant. */
-    sim_advance(s, auv_clock_now());
+    /* Bring the world up to the instant the request arrived first, so the outputs change
+     * then: after a stall of the simulator (a loaded machine), catching up to now with the
+     * old outputs would drive the thrusters on for the whole stall after the DAC process
+     * had zeroed them (tens of milliseconds of wall time, five to twenty times that of the
+     * vehicle's at warp). The timer takes the world on from there. */
+    int64_t now = auv_clock_now(), arrived_wall = sim_dac_arrival_wall_us(fd);
+    int64_t arrived = arrived_wall > 0 ? auv_clock_at_wall(arrived_wall) : now;
+    sim_advance(s, arrived < now ? arrived : now);
     int rc = sim_dac_serve(&s->dac, fd);
     if (rc < 0) auv_proc_unwatch_fd(p, fd);
     if (rc > 0) sim_apply_outputs(s);
+}
+
+void sim_tick(sim_ctx *s)
+{
+    /* Requests that came while the simulator was busy are served before the world is
+     * taken to now, each at its arrival (on_dac_client): the loop runs its timers
+     * before it polls the sockets. */
+    for (int i = 0; i < SIM_DAC_MAX_CLIENTS; i++) {
+        int fd = s->dac.clients[i];
+        struct pollfd pfd = {fd, POLLIN, 0};
+        if (fd >= 0 && poll(&pfd, 1, 0) == 1 && (pfd.revents & POLLIN)) on_dac_client(s->proc, fd, pfd.revents, s);
+    }
+    sim_advance(s, auv_clock_now());
 }
 
 static void on_dac_listen(auv_proc *p, int fd, short revents, void *user)

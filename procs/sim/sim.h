@@ -52,6 +52,8 @@ void sim_apply_outputs(sim_ctx *s);
 /* Advances the world to the clock time `until_utime` in fixed steps, the devices
  * producing what falls due at each step. */
 void sim_advance(sim_ctx *s, int64_t until_utime);
+/* The simulator's timer: serves the Modbus requests waiting, then advances to now. */
+void sim_tick(sim_ctx *s);
 
 /* Runs `seconds` of simulated time as fast as the machine allows (no waiting on
  * the clock), for the benchmark; returns the wall seconds it took. */

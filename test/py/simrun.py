@@ -110,6 +110,7 @@ class Truth:
         self.msgs = []
         self._lock = threading.Lock()
         self._sub = self.lc.subscribe('SIM_TRUTH', self._on)
+        self._sub.set_queue_capacity(10000)  # a simulator catching up sends a burst
         self._stop = False
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()

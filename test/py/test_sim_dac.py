@@ -50,6 +50,38 @@ def test_outputs_written_become_thrust_in_the_truth(sim_and_client):
         assert t.thrust[i] == pytest.approx(f, abs=0.05)
 
 
+def test_a_write_takes_effect_when_it_arrived_even_if_the_simulator_was_stalled(sim_and_client):
+    """The simulator stopped for 0.4 s (a loaded machine) while the thrusters are set to
+    zero: catching up, it applies the write at its arrival (the kernel's receive time),
+    not at the end of the stall; before, the vehicle was driven on for the whole stall."""
+    import os
+    import signal
+    import threading
+    sim, client, truth = sim_and_client
+    cfg = load_config()
+    on, _ = output_registers(cfg, [6.0, 0, 0, 0])
+    off, _ = output_registers(cfg, [0.0, 0, 0, 0])
+    assert not client.write_registers(0, on, device_id=1).isError()
+    assert truth.wait(lambda m: abs(m.wrench[0] - 6.0) < 0.1, 2)
+    os.kill(sim.proc.pid, signal.SIGSTOP)
+    try:
+        time.sleep(0.05)
+        written = time.time()
+        done = []
+        t = threading.Thread(target=lambda: done.append(client.write_registers(0, off, device_id=1)))
+        t.start()
+        time.sleep(0.4)
+    finally:
+        os.kill(sim.proc.pid, signal.SIGCONT)
+    t.join(3)
+    assert done and not done[0].isError()
+    time.sleep(0.3)
+    # SIM_TRUTH carries the world's time (clock time: the wall clock here, warp 1).
+    during = [m for m in truth.all() if written * 1e6 + 50_000 <= m.utime <= written * 1e6 + 350_000]
+    assert len(during) >= 10, len(during)
+    assert all(abs(m.wrench[0]) < 0.1 for m in during), [round(m.wrench[0], 2) for m in during]
+
+
 def test_a_dropper_pulse_drops_one_marker_that_lands_on_the_floor(sim_and_client):
     sim, client, truth = sim_and_client
     out = int(load_config().get('dropper.output', 0))

@@ -48,6 +48,10 @@ static void warp_runs_faster_around_the_shared_epoch(void **state)
     assert_true(b - a >= 1000000);
     assert_true(b - a < 3000000);
     assert_int_equal(auv_clock_real_us(2000000), 100000);
+    /* A wall time (a kernel's receive stamp) in clock time: the epoch is the epoch, and a
+     * wall millisecond is twenty clock milliseconds. */
+    assert_true(auv_clock_at_wall(epoch) == epoch);
+    assert_true(auv_clock_at_wall(epoch + 1000) - auv_clock_at_wall(epoch) == 20000);
 }
 
 static void two_processes_with_one_epoch_agree(void **state)
