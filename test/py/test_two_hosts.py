@@ -62,9 +62,11 @@ def test_vision_on_one_host_the_rest_on_the_other(two_hosts, tmp_path):
                 pids = subprocess.run(['ip', 'netns', 'pids', ns], capture_output=True, text=True).stdout.split()
                 for pid in pids:
                     try:
-                        seen[ns].add(os.path.basename(open('/proc/%s/cmdline' % pid, 'rb').read().split(b'\0')[0].decode()))
+                        name = os.path.basename(open('/proc/%s/cmdline' % pid, 'rb').read().split(b'\0')[0].decode())
                     except OSError:
-                        pass
+                        continue
+                    if name:  # a process exiting meanwhile (a zombie) has no command line left
+                        seen[ns].add(name)
             time.sleep(0.3)
 
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
