@@ -99,9 +99,6 @@ int auv_clock_init_from_env(char *err, unsigned errlen)
 
 int64_t auv_clock_now(void)
 {
-    ensure_ready();
-    if (atomic_load(&g_clock.replay))
-        return atomic_load(&g_clock.replay_now);
     return auv_clock_at_wall(auv_clock_wall_us());
 }
 
