@@ -8,12 +8,18 @@
 import itertools
 import os
 import pathlib
+import sys
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get('AUV_BUILD', ROOT / 'build'))
 SHARED = ROOT.parent / 'shared'
+# The operator's scripts' module (auvtools) and the generated types (auv), for a test file
+# run on its own as much as for the whole suite.
+for _path in (ROOT / 'script' / 'lib', BUILD / 'gen' / 'python'):
+    if str(_path) not in sys.path:
+        sys.path.append(str(_path))
 
 # Ports from a range no other project default uses; the pid keeps parallel runs apart.
 _ports = itertools.count(30000 + (os.getpid() % 500) * 40)
