@@ -156,10 +156,7 @@ class Truth:
 
 
 def load_config(overrides=(), config=SIM_CONF):
-    import sys
-    if str(ROOT / 'script' / 'lib') not in sys.path:
-        sys.path.append(str(ROOT / 'script' / 'lib'))
-    import auvtools
+    import auvtools  # on the path from conftest
     cfg, _ = auvtools.load_config(config, overrides)
     return cfg
 

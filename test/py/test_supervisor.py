@@ -40,8 +40,7 @@ def test_the_logger_keeps_a_burst_it_could_not_handle_at_once(tmp_path, lcm_url)
     a burst that arrived while it was stopped; liblcm alone keeps 30 queued for its one
     subscription and drops the rest, which once lost TICKs from a mission's log at warp 20."""
     import lcm
-    sys.path.insert(0, os.path.join(ROOT, 'script', 'lib'))
-    import auvtools
+    import auvtools  # on the path from conftest
 
     def logged(env, n=3000):
         log = tmp_path / 'burst.lcmlog'
