@@ -14,7 +14,9 @@
 #
 # Layout the rules below discover by themselves, so adding a file needs no edit here:
 #   lib/<module>/*.c|*.cpp   -> build/lib/libauv.a (one static library; the linker takes what a program uses)
-#   procs/<name>/*.c|*.cpp   -> build/bin/auv-<name>
+#   procs/<name>/*.c|*.cpp   -> build/bin/auv-<name>        (what runs on the vehicle, the simulator, the log writer)
+#   tools/<name>/*.c|*.cpp   -> build/bin/auv-<name>        (programs for the engineer: config, script, vision, ...)
+#   bench/<name>/main.c|.cpp -> build/bin/auv-bench-<name>  (benchmark programs; bench/<name>/run drives them)
 #   test/unit/*_test.c|cpp   -> build/test/<name> (one cmocka program per file)
 #   test/fuzz/fuzz_*.c|cpp   -> build/fuzz/<name> (clang, -fsanitize=fuzzer)
 #   lcmtypes/*.lcm           -> build/gen/{c,cpp,python,java} and build/share/auv-lcmtypes.jar
@@ -65,8 +67,13 @@ LIB_SRC   := $(wildcard lib/*/*.c lib/*/*.cpp)
 LIB_OBJ   := $(patsubst %,$(BUILD)/obj/%.o,$(LIB_SRC)) \
              $(patsubst lcmtypes/%.lcm,$(BUILD)/obj/gen/auv_%.c.o,$(LCMTYPES)) $(BUILD)/obj/gen/auv_wire_check.c.o
 LIBAUV    := $(BUILD)/lib/libauv.a
-PROCS     := $(notdir $(patsubst %/,%,$(dir $(wildcard procs/*/*.c procs/*/*.cpp))))
-BINS      := $(addprefix $(BUILD)/bin/auv-,$(sort $(PROCS)))
+# Every program is a folder: its name -> its sources. Vehicle processes and tools are
+# auv-<name>; a benchmark's program is auv-bench-<name> (only its main.c or main.cpp and
+# what sits beside it that is not a driver script).
+PROCS     := $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard procs/*/*.c procs/*/*.cpp)))))
+TOOLS     := $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard tools/*/*.c tools/*/*.cpp)))))
+BENCHES   := $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard bench/*/main.c bench/*/main.cpp)))))
+BINS      := $(addprefix $(BUILD)/bin/auv-,$(PROCS) $(TOOLS)) $(addprefix $(BUILD)/bin/auv-bench-,$(BENCHES))
 TEST_SRC  := $(wildcard test/unit/*_test.c test/unit/*_test.cpp)
 TESTS     := $(patsubst test/unit/%,$(BUILD)/test/%,$(basename $(TEST_SRC)))
 FUZZ_SRC  := $(wildcard test/fuzz/fuzz_*.c test/fuzz/fuzz_*.cpp)
@@ -123,13 +130,16 @@ $(LIBAUV): $(LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-# A process is every source in its folder, linked with g++ (some modules are C++).
-define PROC_RULE
-$(BUILD)/bin/auv-$(1): $(patsubst %,$(BUILD)/obj/%.o,$(wildcard procs/$(1)/*.c procs/$(1)/*.cpp)) $(LIBAUV)
+# A program is every source in its folder, linked with g++ (some modules are C++).
+# $(1): the folder, $(2): the program's name.
+define PROGRAM_RULE
+$(BUILD)/bin/$(2): $(patsubst %,$(BUILD)/obj/%.o,$(wildcard $(1)/*.c $(1)/*.cpp)) $(LIBAUV)
 	@mkdir -p $$(dir $$@)
 	$(CXX) $(LDFLAGS) -o $$@ $$^ $(LDLIBS)
 endef
-$(foreach p,$(sort $(PROCS)),$(eval $(call PROC_RULE,$(p))))
+$(foreach p,$(PROCS),$(eval $(call PROGRAM_RULE,procs/$(p),auv-$(p))))
+$(foreach p,$(TOOLS),$(eval $(call PROGRAM_RULE,tools/$(p),auv-$(p))))
+$(foreach p,$(BENCHES),$(eval $(call PROGRAM_RULE,bench/$(p),auv-bench-$(p))))
 
 # Preloaded into lcm-logger (a program not built here): never with the sanitizers, whose
 # runtime must come first in a process.
