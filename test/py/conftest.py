@@ -14,7 +14,6 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get('AUV_BUILD', ROOT / 'build'))
-SHARED = ROOT.parent / 'shared'
 # The operator's scripts' module (auvtools) and the generated types (auv), for a test file
 # run on its own as much as for the whole suite.
 for _path in (ROOT / 'script' / 'lib', BUILD / 'gen' / 'python'):

@@ -7,7 +7,7 @@ import pytest
 from auv import altitude_t, heartbeat_t, log_entry_t
 from sensorkit import Collector, Device, Process, counters
 
-DATA = Path(__file__).resolve().parents[2].parent / 'shared' / 'data' / 'altimeter'
+DATA = Path(__file__).resolve().parents[2] / 'data' / 'altimeter'
 
 
 def conf(device, window=3):

@@ -11,7 +11,7 @@ from auv import depth_t, dvl_t, heartbeat_t, log_entry_t, vehicle_state_t
 from sensorkit import Collector, Device, Process, counters, pd0_ensemble, pd0_ensembles_of
 
 REPO = Path(__file__).resolve().parents[2]
-DATA = REPO.parent / 'shared' / 'data' / 'dvl'
+DATA = REPO / 'data' / 'dvl'
 CHANNELS = {'DVL': dvl_t, 'STATE': vehicle_state_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t}
 
 

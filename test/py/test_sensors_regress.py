@@ -10,12 +10,14 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-DATA = Path(os.environ.get("AUV_DATA", REPO.parent / "shared" / "data"))
+DATA = REPO / "data"
 REGRESS = REPO / "test" / "regress"
 BIN = Path(os.environ.get("AUV_BUILD", REPO / "build")) / "bin"
 
-DVL_FILES = sorted(p.name for p in (DATA / "dvl").iterdir()) if (DATA / "dvl").is_dir() else []
-ALT_FILES = sorted(p.name for p in (DATA / "altimeter").iterdir()) if (DATA / "altimeter").is_dir() else []
+# Every checked-in expected decode names its capture: a capture that is missing fails
+# (test_every_capture_has_its_expected_decode), it is never skipped.
+DVL_FILES = sorted(p.name[:-len(".jsonl")] for p in (REGRESS / "dvl").glob("*.jsonl"))
+ALT_FILES = sorted(p.name[:-len(".jsonl")] for p in (REGRESS / "altimeter").glob("*.jsonl"))
 # Facts about the captures from data/README.md.
 DVL_ENSEMBLES = {"RDI_withBT.000": 1721, "winriver01.PD0": 262, "RDI_test01.000": 22}
 COORDS = {"RDI_withBT.000": "earth", "winriver01.PD0": "ship", "RDI_test01.000": "beam"}
@@ -99,12 +101,19 @@ def test_dvl_dump_matches_independent_decoder(name):
         assert {g["coord"] for g in got} == {COORDS[name]}
 
 
+def test_every_capture_has_its_expected_decode():
+    """data/ and test/regress/ agree: each recording has its expected decode and each
+    expected decode its recording (data/README.md lists them)."""
+    for kind, names in (("dvl", DVL_FILES), ("altimeter", ALT_FILES)):
+        on_disk = sorted(p.name for p in (DATA / kind).iterdir())
+        assert on_disk == names, (kind, on_disk, names)
+    assert set(DVL_ENSEMBLES) == set(DVL_FILES)
+
+
 def test_dvl_bottom_track_presence():
     """withBT has bottom track in every ensemble, test01 in none, and winriver's
     34 ensembles with vendor blocks (0x2022, 0x2101) decode like the others."""
     for name, every in (("RDI_withBT.000", True), ("RDI_test01.000", False), ("winriver01.PD0", True)):
-        if name not in DVL_FILES:
-            pytest.skip("capture missing")
         got = [json.loads(line) for line in dump("auv-dvl", DATA / "dvl" / name)]
         assert all(("bt_velocity_mps" in g) == every for g in got)
     blocks = list(reference_pd0((DATA / "dvl" / "winriver01.PD0").read_bytes()))
