@@ -1,30 +1,30 @@
 """The log directory's disk full, mid-mission (a small filesystem made for the test):
-no process dies, each reports the error once, and logging resumes when space returns."""
+no process dies, each reports the error once, and logging resumes when space returns.
+The filesystem is a tmpfs mounted in a mount namespace of the test's own (userns.py), so
+the test needs no root; the mission runs inside that namespace and so do the checks."""
 import os
 import subprocess
 import sys
 import threading
 import time
 
-import pytest
-
 from runkit import assert_log_complete
+from userns import in_namespaces
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 
-@pytest.fixture
-def small_fs(tmp_path):
-    mnt = tmp_path / 'small'
-    mnt.mkdir()
-    p = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=96m', 'tmpfs', str(mnt)], capture_output=True, text=True)
-    if p.returncode != 0:
-        pytest.fail('cannot mount a tmpfs for the test (root is needed): %s' % p.stderr.strip())
-    yield mnt
-    subprocess.run(['umount', '-l', str(mnt)])
+def test_disk_full_mid_mission(tmp_path, lcm_url):
+    in_namespaces(mission_on_a_small_disk, tmp_path, lcm_url, mount=True)
 
 
-def test_disk_full_mid_mission(small_fs, lcm_url):
+def mission_on_a_small_disk(tmp_path, lcm_url):
+    """In the test's own mount namespace: a 96 MB tmpfs (gone with the namespace)."""
+    small_fs = tmp_path / 'small'
+    small_fs.mkdir()
+    p = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=96m', 'tmpfs', str(small_fs)], capture_output=True,
+                       text=True)
+    assert p.returncode == 0, 'cannot mount a tmpfs in the test\'s mount namespace: %s' % p.stderr.strip()
     filler = small_fs / 'filler'
     events = {}
 
