@@ -16,6 +16,12 @@ void guard_init(guard *g, int64_t state_timeout, int64_t heartbeat_timeout, doub
     g->max_depth = max_depth;
 }
 
+void guard_expect_state(guard *g, int64_t now, int64_t within)
+{
+    g->started = now;
+    g->first_state_timeout = within;
+}
+
 void guard_state(guard *g, int64_t utime, int64_t now, double depth, bool known)
 {
     g->have_state = true;
@@ -58,8 +64,14 @@ guard_verdict guard_check(guard *g, int64_t now, bool need_source, char *why, un
 static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why, unsigned len)
 {
     if (!g->have_state) {
-        g->cause = GUARD_NO_STATE;
-        snprintf(why, len, "no vehicle state yet");
+        if (auv_clock_since(now, g->started) <= g->first_state_timeout) {
+            g->cause = GUARD_AWAIT_STATE;
+            snprintf(why, len, "waiting for the first vehicle state");
+        } else {
+            g->cause = GUARD_NO_STATE;
+            snprintf(why, len, "no vehicle state yet, %.1f s after start (limit %.1f s)",
+                     (double)auv_clock_since(now, g->started) / 1e6, (double)g->first_state_timeout / 1e6);
+        }
         return GUARD_ZERO;
     }
     int64_t age = auv_clock_since(now, g->state_time), since_received = auv_clock_since(now, g->state_received);

@@ -1,7 +1,9 @@
 /* The propulsion process's failsafes, as one decision made at every
  * computation: whether the thrusters may follow the controller, and if not,
  * why (the reason published in THRUST and logged when it changes).
- *   - no state yet, the last state older than state_timeout (by its utime or
+ *   - no state yet (for first_state_timeout after start that is the normal
+ *     wait for the navigation to come up, logged as an event; after it, a
+ *     failsafe like the others), the last state older than state_timeout (by its utime or
  *     by when it came, whichever is older), or one that says the position,
  *     heading or depth is not known (the law would steer by it);
  *   - the waypoint's source has stopped: its heartbeat said "stopping" or
@@ -19,6 +21,7 @@ typedef enum { GUARD_FOLLOW = 0, GUARD_ZERO = 1, GUARD_SURFACE = 2 } guard_verdi
 /* Why, as a value that stays the same while the cause does (the text carries ages). */
 typedef enum {
     GUARD_OK = 0,
+    GUARD_AWAIT_STATE,        /* no state yet, within first_state_timeout of start: not a fault */
     GUARD_NO_STATE,
     GUARD_STALE_STATE,
     GUARD_UNKNOWN_STATE,
@@ -30,6 +33,7 @@ typedef enum {
 typedef struct guard {
     int64_t state_timeout, heartbeat_timeout;
     double max_depth;
+    int64_t started, first_state_timeout; /* the wait for a first state (guard_expect_state) */
 
     bool have_state;
     int64_t state_time;       /* the last state's utime */
@@ -49,6 +53,10 @@ typedef struct guard {
 
 
 void guard_init(guard *g, int64_t state_timeout, int64_t heartbeat_timeout, double max_depth);
+/* The first state is awaited from `now` for `within` us: until then its absence is the
+ * normal start-up (GUARD_AWAIT_STATE), after it a fault (GUARD_NO_STATE). Without this
+ * call, no state is a fault at once. */
+void guard_expect_state(guard *g, int64_t now, int64_t within);
 /* A state with its utime, received at now; known: its position, heading and
  * depth are valid and finite. */
 void guard_state(guard *g, int64_t utime, int64_t now, double depth, bool known);

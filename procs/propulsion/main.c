@@ -91,7 +91,7 @@ static void compute(prop_ctx *c)
     guard_verdict v = guard_check(&c->guard, auv_clock_now(), need_source, why, sizeof why);
     if (v == GUARD_ZERO) {
         (*c->zeroed)++;
-        note_reason(c, why, true);
+        note_reason(c, why, c->guard.cause != GUARD_AWAIT_STATE);
         auv_thrusters_zero(&c->thr, &cmd);
         publish(c, &cmd, (int8_t)mode, why);
         return;
@@ -224,16 +224,18 @@ static int configure(prop_ctx *c, auv_proc *p)
     double state_timeout = auv_proc_real(p, "propulsion.state_timeout", 0.5);
     double hb_timeout = auv_proc_real(p, "propulsion.heartbeat_timeout", 1.5);
     double max_depth = auv_proc_real(p, "propulsion.max_depth", 10);
+    double first_state_timeout = auv_proc_real(p, "propulsion.first_state_timeout", 10);
     double check_period = auv_proc_real(p, "propulsion.check_supply_period", 1000000);
     c->nominal_supply = auv_proc_real(p, "propulsion.supply_voltage", 33);
     c->no_dac = auv_proc_bool(p, "propulsion.no_dac", false);
     if (!(rate >= 20 && rate <= 1000) || !(state_timeout > 0) || !(hb_timeout > 0) || !(max_depth > 0) ||
-        !(check_period >= 1000)) {
-        auv_error("config", "propulsion: rate must be 20..1000 Hz, state_timeout, heartbeat_timeout and "
-                            "max_depth positive, check_supply_period at least 1000 us");
+        !(first_state_timeout > 0) || !(check_period >= 1000)) {
+        auv_error("config", "propulsion: rate must be 20..1000 Hz, state_timeout, heartbeat_timeout, "
+                            "max_depth and first_state_timeout positive, check_supply_period at least 1000 us");
         return -1;
     }
     guard_init(&c->guard, (int64_t)(state_timeout * 1e6), (int64_t)(hb_timeout * 1e6), max_depth);
+    guard_expect_state(&c->guard, auv_clock_now(), (int64_t)(first_state_timeout * 1e6));
     c->computes = auv_proc_counter(p, "computes");
     c->zeroed = auv_proc_counter(p, "zeroed");
     c->requests = auv_proc_counter(p, "requests");

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from auv import heartbeat_t, thrust_t, vehicle_state_t, waypoint_t
+from auv import heartbeat_t, log_entry_t, thrust_t, vehicle_state_t, waypoint_t
 from bus import Bus
 
 CONF = '''
@@ -108,6 +108,27 @@ def prop(bin_path, run_dir, proc_env, lcm_url, bus):
 
 def zero(m):
     return all(f == 0 for f in m.force) and all(abs(v) < 1e-12 for v in m.voltage)
+
+
+def test_waiting_for_the_first_state_is_no_error_until_its_limit(bin_path, run_dir, proc_env, lcm_url):
+    """Before the first STATE the thrusters are zero: an event while the navigation comes up,
+    a failsafe warning on ERROR once first_state_timeout has passed with no state."""
+    b = Bus(lcm_url, {'THRUST': thrust_t, 'ERROR': log_entry_t})
+    p = Propulsion(bin_path, run_dir, proc_env, lcm_url, extra='first_state_timeout = 1.5;')
+    try:
+        _, first = b.wait('THRUST', timeout=5)
+        assert first.reason == 'waiting for the first vehicle state' and zero(first), first.reason
+        _, late = b.wait('THRUST', lambda m: m.reason.startswith('no vehicle state yet'), timeout=10)
+        assert zero(late) and 'limit 1.5 s' in late.reason
+        # The THRUST messages' own times: the wait lasted its limit, not less.
+        assert late.utime - first.utime >= 1.3e6, (late.utime - first.utime)
+        assert b.wait('ERROR', lambda m: 'no vehicle state yet' in m.message, timeout=5) is not None
+        # Nothing was reported while it was only waiting.
+        assert not [m for m in b.all('ERROR') if 'waiting for the first' in m.message]
+        assert 'waiting for the first vehicle state' in (run_dir / 'events.log').read_text()
+    finally:
+        p.stop()
+        b.close()
 
 
 def test_idle_then_waypoint(prop, bus):
