@@ -48,6 +48,14 @@ ifeq ($(WERROR),1)
 WARN += -Werror
 endif
 OPT ?= -O2 -g
+# One short line a step (`CC lib/pd0/pd0_frame.c`); V=1 prints the full commands.
+ifeq ($(V),1)
+Q :=
+say :=
+else
+Q := @
+say = @printf '  %-5s %s\n' '$(1)' '$(2)';
+endif
 CPPFLAGS := -D_DEFAULT_SOURCE -D_GNU_SOURCE -Ilib -I$(BUILD)/gen/c -I$(BUILD)/gen/cpp -MMD -MP
 CFLAGS   := -std=c11 $(OPT) $(WARN) $(SANFLAGS)
 CXXFLAGS := -std=c++17 $(OPT) $(WARN) $(SANFLAGS)
@@ -86,7 +94,7 @@ LOGGER_QUEUE := $(BUILD)/lib/auv-logger-queue.so
 
 # Public targets run the set-up, then a second make that sees the installed
 # packages when it parses (pkg-config is read then).
-all test run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind spy fuzz replay test-faults: deps
+all test test-unit test-py plot run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind spy fuzz replay test-faults: deps
 deps:
 	@script/deps
 all:
@@ -100,42 +108,43 @@ build-all: $(GEN_STAMP) $(LIBAUV) $(BINS) $(TESTS) $(JAR) $(LOGGER_QUEUE)
 # which trust the lengths inside a message (a malformed one would crash a process).
 $(GEN_STAMP): $(LCMTYPES) script/gen-lcm-check
 	@rm -rf $(BUILD)/gen && mkdir -p $(BUILD)/gen/c $(BUILD)/gen/cpp $(BUILD)/gen/python $(BUILD)/gen/java
-	/usr/bin/lcm-gen -c --c-cpath $(BUILD)/gen/c --c-hpath $(BUILD)/gen/c $(LCMTYPES)
-	python3 script/gen-lcm-check $(BUILD)/gen/c $(LCMTYPES)
-	/usr/bin/lcm-gen -x --cpp-hpath $(BUILD)/gen/cpp $(LCMTYPES)
-	/usr/bin/lcm-gen -p --ppath $(BUILD)/gen/python $(LCMTYPES)
-	/usr/bin/lcm-gen -j --jpath $(BUILD)/gen/java $(LCMTYPES)
+	$(call say,GEN,$(BUILD)/gen from lcmtypes/)
+	$(Q)/usr/bin/lcm-gen -c --c-cpath $(BUILD)/gen/c --c-hpath $(BUILD)/gen/c $(LCMTYPES)
+	$(Q)python3 script/gen-lcm-check $(BUILD)/gen/c $(LCMTYPES)
+	$(Q)/usr/bin/lcm-gen -x --cpp-hpath $(BUILD)/gen/cpp $(LCMTYPES)
+	$(Q)/usr/bin/lcm-gen -p --ppath $(BUILD)/gen/python $(LCMTYPES)
+	$(Q)/usr/bin/lcm-gen -j --jpath $(BUILD)/gen/java $(LCMTYPES)
 	@touch $@
 
 $(JAR): $(GEN_STAMP)
 	@mkdir -p $(BUILD)/gen/classes $(dir $@)
-	javac -nowarn -d $(BUILD)/gen/classes -cp $(LCM_JAR) $(BUILD)/gen/java/auv/*.java
-	jar cf $@ -C $(BUILD)/gen/classes .
+	$(call say,JAVA,$@)javac -nowarn -d $(BUILD)/gen/classes -cp $(LCM_JAR) $(BUILD)/gen/java/auv/*.java
+	$(Q)jar cf $@ -C $(BUILD)/gen/classes .
 
 # Generated C is not ours: compiled without the warning list.
 $(BUILD)/obj/gen/%.c.o: $(GEN_STAMP)
 	@mkdir -p $(dir $@)
-	$(CC) -std=c11 $(OPT) $(SANFLAGS) $(CPPFLAGS) $(PKG_CFLAGS) -c $(BUILD)/gen/c/$*.c -o $@
+	$(call say,CC,$(BUILD)/gen/c/$*.c)$(CC) -std=c11 $(OPT) $(SANFLAGS) $(CPPFLAGS) $(PKG_CFLAGS) -c $(BUILD)/gen/c/$*.c -o $@
 
 # ---------------------------------------------------------------- objects
 $(BUILD)/obj/%.c.o: %.c | $(GEN_STAMP)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) $(PKG_CFLAGS) $(CFLAGS) -c $< -o $@
+	$(call say,CC,$<)$(CC) $(CPPFLAGS) $(PKG_CFLAGS) $(CFLAGS) -c $< -o $@
 $(BUILD)/obj/%.cpp.o: %.cpp | $(GEN_STAMP)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CPPFLAGS) $(PKG_CFLAGS) $(CXXFLAGS) -c $< -o $@
+	$(call say,CXX,$<)$(CXX) $(CPPFLAGS) $(PKG_CFLAGS) $(CXXFLAGS) -c $< -o $@
 
 $(LIBAUV): $(LIB_OBJ)
 	@mkdir -p $(dir $@)
 	@rm -f $@
-	ar rcs $@ $^
+	$(call say,AR,$@)ar rcs $@ $^
 
 # A program is every source in its folder, linked with g++ (some modules are C++).
 # $(1): the folder, $(2): the program's name.
 define PROGRAM_RULE
 $(BUILD)/bin/$(2): $(patsubst %,$(BUILD)/obj/%.o,$(wildcard $(1)/*.c $(1)/*.cpp)) $(LIBAUV)
 	@mkdir -p $$(dir $$@)
-	$(CXX) $(LDFLAGS) -o $$@ $$^ $(LDLIBS)
+	$$(call say,LINK,$$@)$(CXX) $(LDFLAGS) -o $$@ $$^ $(LDLIBS)
 endef
 $(foreach p,$(PROCS),$(eval $(call PROGRAM_RULE,procs/$(p),auv-$(p))))
 $(foreach p,$(TOOLS),$(eval $(call PROGRAM_RULE,tools/$(p),auv-$(p))))
@@ -145,14 +154,18 @@ $(foreach p,$(BENCHES),$(eval $(call PROGRAM_RULE,bench/$(p),auv-bench-$(p))))
 # runtime must come first in a process.
 $(LOGGER_QUEUE): procs/logwriter/logger_queue/logger_queue.c
 	@mkdir -p $(dir $@)
-	$(CC) -std=c11 $(OPT) $(WARN) $(CPPFLAGS) -fPIC -shared -o $@ $< -ldl -llcm
+	$(call say,CC,$<)$(CC) -std=c11 $(OPT) $(WARN) $(CPPFLAGS) -fPIC -shared -o $@ $< -ldl -llcm
 
 $(BUILD)/test/%: $(BUILD)/obj/test/unit/%.c.o $(LIBAUV)
 	@mkdir -p $(dir $@)
-	$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+	$(call say,LINK,$@)$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 $(BUILD)/test/%: $(BUILD)/obj/test/unit/%.cpp.o $(LIBAUV)
 	@mkdir -p $(dir $@)
-	$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+	$(call say,LINK,$@)$(CXX) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+# The test programs' objects are kept (make would delete them as intermediates and
+# rebuild them on every make).
+.SECONDARY: $(patsubst test/unit/%,$(BUILD)/obj/test/unit/%.o,$(TEST_SRC))
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
 
@@ -162,7 +175,14 @@ test:
 	@$(MAKE) --no-print-directory build-all
 	@$(PYTHON) script/run-tests --build $(BUILD)
 
-# The fault suite alone (it is also part of make test): test/py/faults on the simulator.
+# Parts of make test: the C unit tests alone, the pytest suites alone (PYTEST="-k name"
+# narrows them), the fault suite alone (test/py/faults on the simulator).
+test-unit:
+	@$(MAKE) --no-print-directory build-all
+	@$(PYTHON) script/run-tests --build $(BUILD) --only c
+test-py:
+	@$(MAKE) --no-print-directory build-all
+	@$(PYTHON) script/run-tests --build $(BUILD) --only py $(PYTEST)
 test-faults:
 	@$(MAKE) --no-print-directory build-all
 	@$(PYTHON) script/run-tests --build $(BUILD) --only py test/py/faults
@@ -185,6 +205,12 @@ replay:
 	@test -n "$(LOG)" || { echo "usage: make replay LOG=logs/<run>/mission.lcmlog"; exit 2; }
 	@$(MAKE) --no-print-directory build-all
 	$(PYTHON) script/auv-replay $(LOG)
+
+# The picture of a run (what auv-run draws at the end): make plot RUN=logs/<run>
+plot:
+	@test -n "$(RUN)" || { echo "usage: make plot RUN=logs/<run>  (writes logs/<run>/mission.png)"; exit 2; }
+	@test -f "$(RUN)/mission.lcmlog" || { echo "make plot: $(RUN)/mission.lcmlog does not exist"; exit 2; }
+	$(PYTHON) script/auv-plot $(RUN)/mission.lcmlog -o $(RUN)/mission.png --config $(or $(CONFIG),config/sim.conf)
 
 bench-vm:
 	@$(MAKE) --no-print-directory build-all
