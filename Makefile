@@ -188,7 +188,7 @@ replay:
 
 bench-vm:
 	@$(MAKE) --no-print-directory build-all
-	$(PYTHON) ../shared/bench/vm/run $(BUILD)/bin/auv-script
+	$(PYTHON) bench/vm/run $(BUILD)/bin/auv-script
 	bench/vm-call/run --build $(BUILD)
 
 spy:
