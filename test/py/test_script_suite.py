@@ -53,8 +53,8 @@ def run(path, args=(), timeout=120):
                           timeout=timeout)
 
 
-@pytest.mark.parametrize('path', FILES, ids=[str(p.relative_to(SUITE)) for p in FILES])
-def test_script(path):
+def check_script(path):
+    """Runs one script and asserts what its expectation comments say."""
     out, errors, runtime, stack, args = expectations(path)
     p = run(path, args)
     if errors:
@@ -84,6 +84,11 @@ def test_script(path):
     else:
         assert p.returncode == 0, p.stderr
         assert p.stderr == ''
+
+
+@pytest.mark.parametrize('path', FILES, ids=[str(p.relative_to(SUITE)) for p in FILES])
+def test_script(path):
+    check_script(path)
 
 
 def test_suite_is_large():
