@@ -18,8 +18,9 @@ BLOCK = re.compile(r'^```(\w*)\n(.*?)^```$', re.M | re.S)
 
 
 def blocks(kind):
-    return [(text, PAGE.read_text()[:m.start()].count('\n') + 2)
-            for m in BLOCK.finditer(PAGE.read_text()) if m.group(1) == kind for text in [m.group(2)]]
+    """The page's fenced blocks with this info string: (text, line of the block's first line)."""
+    page = PAGE.read_text()
+    return [(m.group(2), page.count('\n', 0, m.start()) + 2) for m in BLOCK.finditer(page) if m.group(1) == kind]
 
 
 EXAMPLES = [(text, line) for text, line in blocks('auv') if any(EXPECT.search(l) for l in text.splitlines())]
