@@ -1,6 +1,6 @@
 /* The evaluated configuration every process reads.
  *
- * A configuration file (LANGUAGE.md, "Configuration files") is evaluated by the
+ * A configuration file (docs/language.md, "Configuration files") is evaluated by the
  * script engine once; processes only see the resulting values, by key
  * "section.key". Getters are typed: asking for a real where the file holds a
  * string is an error that names the key and where it was defined

@@ -1,4 +1,4 @@
-/* Tokens of the script and configuration language (LANGUAGE.md, "Lexical"). */
+/* Tokens of the script and configuration language (docs/language.md, "Lexical structure"). */
 #ifndef AUV_SCRIPT_LEXER_H
 #define AUV_SCRIPT_LEXER_H
 

@@ -1,4 +1,4 @@
-/* The mission script language (../shared/LANGUAGE.md, docs/language.md): a
+/* The mission script language (docs/language.md): a
  * compiler to register-VM code and its interpreter, embeddable in a process.
  *
  * No global state: every function takes the VM it works on, and several VMs
@@ -117,7 +117,7 @@ int auv_vm_set_global(auv_vm *vm, const char *name, auv_value value);
 /* A global the scripts can read but not assign (PI, E are predefined). */
 int auv_vm_define_constant(auv_vm *vm, const char *name, auv_value value);
 
-/* Configurations (LANGUAGE.md, "Configuration files"): every key becomes a
+/* Configurations (docs/language.md, "Configuration files"): every key becomes a
  * global named "section.key", in definition order; `include` reads files
  * relative to the including one. Compile and evaluation errors are all
  * reported in the FILE:LINE:COL: error: form. */
@@ -146,7 +146,7 @@ int auv_vm_list(auv_vm *vm, auv_value *out);
 int auv_vm_list_add(auv_vm *vm, auv_value list, auv_value item);
 size_t auv_list_size(auv_value list);
 auv_value auv_list_get(auv_value list, size_t i);
-/* The string form of a value (LANGUAGE.md), like snprintf. Objects with a
+/* The string form of a value (docs/language.md, "Values and types"), like snprintf. Objects with a
  * toString() are printed through it. */
 int auv_vm_format(auv_vm *vm, auv_value v, char *buf, size_t len);
 /* Shortest text that reads back to the same double ("30", "0.1", "1e+21"). */
