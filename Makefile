@@ -88,6 +88,7 @@ FUZZ_SRC  := $(wildcard test/fuzz/fuzz_*.c test/fuzz/fuzz_*.cpp)
 FUZZERS   := $(patsubst test/fuzz/%,build/fuzz/%,$(basename $(FUZZ_SRC)))
 JAR       := $(BUILD)/share/auv-lcmtypes.jar
 LOGGER_QUEUE := $(BUILD)/lib/auv-logger-queue.so
+UVC_EMU   := $(BUILD)/lib/auv-uvc-emu.so
 
 .PHONY: all build-all deps test test-unit test-py run bench-lcm spy fuzz fuzz-build clean \
         bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot test-faults
@@ -100,7 +101,7 @@ deps:
 all:
 	@$(MAKE) --no-print-directory build-all
 
-build-all: $(GEN_STAMP) $(LIBAUV) $(BINS) $(TESTS) $(JAR) $(LOGGER_QUEUE)
+build-all: $(GEN_STAMP) $(LIBAUV) $(BINS) $(TESTS) $(JAR) $(LOGGER_QUEUE) $(UVC_EMU)
 
 # ---------------------------------------------------------------- message types
 # One generator for every language: Debian's lcm-gen, the same version as liblcm.
@@ -155,6 +156,12 @@ $(foreach p,$(BENCHES),$(eval $(call PROGRAM_RULE,bench/$(p),auv-bench-$(p))))
 $(LOGGER_QUEUE): procs/logwriter/logger_queue/logger_queue.c
 	@mkdir -p $(dir $@)
 	$(call say,CC,$<)$(CC) -std=c11 $(OPT) $(WARN) $(CPPFLAGS) -fPIC -shared -o $@ $< -ldl -llcm
+
+# The emulated UVC camera the camera tests preload (test/emu/uvc_camera.c): test code,
+# never with the sanitizers (their runtime must come first in a process).
+$(UVC_EMU): test/emu/uvc_camera.c
+	@mkdir -p $(dir $@)
+	$(call say,CC,$<)$(CC) -std=c11 $(OPT) $(WARN) -D_GNU_SOURCE -fPIC -shared -o $@ $< -ldl
 
 $(BUILD)/test/%: $(BUILD)/obj/test/unit/%.c.o $(LIBAUV)
 	@mkdir -p $(dir $@)

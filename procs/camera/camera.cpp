@@ -2,6 +2,8 @@
 // runs the configured vision on each and publishes FRAME_<NAME> events.
 #include "camera.h"
 
+#include <poll.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -56,11 +58,23 @@ void stop_timers(Camera *cam)
     cam->frame_timer = cam->retry_timer = -1;
 }
 
+void on_source_ready(auv_proc *, int, short, void *user)
+{
+    static_cast<Camera *>(user)->source->on_ready();
+}
+
+void close_source(Camera *cam)
+{
+    if (cam->watched_fd >= 0) auv_proc_unwatch_fd(cam->proc, cam->watched_fd);
+    cam->watched_fd = -1;
+    if (cam->source) cam->source->close();
+    cam->streaming = false;
+}
+
 void release(Camera *cam)
 {
     stop_timers(cam);
-    if (cam->streaming && cam->source) cam->source->close();
-    cam->streaming = false;
+    if (cam->streaming) close_source(cam);
     if (cam->sim_sub) {
         auv_frame_event_t_unsubscribe(auv_proc_lcm(cam->proc), cam->sim_sub);
         cam->sim_sub = nullptr;
@@ -76,10 +90,12 @@ void try_open(Camera *cam)
         cam->streaming = true;
         auv_backoff_reset(&cam->retry);
         cam->frame_timer = auv_proc_add_timer(cam->proc, frame_period_us(cam), on_frame_timer, cam);
-        if (cam->frame_timer < 0) {
-            auv_error(cam->name.c_str(), "no timer left for the frames; the camera stays off");
-            cam->source->close();
-            cam->streaming = false;
+        int fd = cam->source->ready_fd();
+        if (fd >= 0 && auv_proc_watch_fd(cam->proc, fd, POLLIN, on_source_ready, cam) == 0) cam->watched_fd = fd;
+        if (cam->frame_timer < 0 || (fd >= 0 && cam->watched_fd < 0)) {
+            auv_error(cam->name.c_str(), "no timer or watch left for the frames; the camera stays off");
+            stop_timers(cam);
+            close_source(cam);
             cam->on = false;
             return;
         }
@@ -117,8 +133,13 @@ void save_frame(Camera *cam, const uint8_t *jpeg, size_t n)
 }
 
 // One frame: vision, compression, the event, and the saved copy.
-void publish(Camera *cam, cv::Mat frame)
+// camera_jpeg: the camera's own JPEG of this frame (an MJPEG device), empty if none. It goes
+// on as it is when the frame needs no change (colour asked, or grey from a grey camera) and
+// fits in an event; else the frame is encoded here.
+void publish(Camera *cam, cv::Mat frame, std::vector<uint8_t> &camera_jpeg)
 {
+    bool as_captured = !camera_jpeg.empty() && camera_jpeg.size() <= cam->max_frame_bytes &&
+                       (cam->mode == AUV_CAMERA_CMD_T_MODE_GREY) == (frame.channels() == 1);
     if (cam->mode == AUV_CAMERA_CMD_T_MODE_GREY && frame.channels() != 1)
         cv::cvtColor(frame, frame, frame.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
     else if (cam->mode == AUV_CAMERA_CMD_T_MODE_COLOR && frame.channels() == 1)
@@ -141,11 +162,19 @@ void publish(Camera *cam, cv::Mat frame)
     }
     double vision_ms = double(auv_clock_mono_us() - t0) / 1000.0;
 
-    auv_image *img = auv::vision::wrap(frame);
     uint8_t *jpeg = nullptr;
-    int w = 0, h = 0;
-    size_t n = auv_image_encode_jpeg(img, cam->jpeg_quality, cam->max_frame_bytes, &jpeg, &w, &h);
-    auv_image_free(img);
+    int w = frame.cols, h = frame.rows;
+    size_t n = 0;
+    if (as_captured) {
+        n = camera_jpeg.size();
+        jpeg = static_cast<uint8_t *>(malloc(n));
+        if (jpeg) memcpy(jpeg, camera_jpeg.data(), n);
+        else n = 0;
+    } else {
+        auv_image *img = auv::vision::wrap(frame);
+        n = auv_image_encode_jpeg(img, cam->jpeg_quality, cam->max_frame_bytes, &jpeg, &w, &h);
+        auv_image_free(img);
+    }
     if (n == 0) {
         auv_error(cam->name.c_str(), "frame %d does not compress within %zu bytes; dropped",
                   cam->sequence, cam->max_frame_bytes);
@@ -194,15 +223,15 @@ void on_frame_timer(auv_proc *, void *user)
     Camera *cam = static_cast<Camera *>(user);
     if (!cam->streaming) return;
     cv::Mat frame;
+    std::vector<uint8_t> camera_jpeg;
     std::string err;
-    if (cam->source->read(frame, &err)) {
-        publish(cam, frame);
+    if (cam->source->read(frame, &camera_jpeg, &err)) {
+        publish(cam, frame, camera_jpeg);
         return;
     }
     auv_proc_remove_timer(cam->proc, cam->frame_timer);
     cam->frame_timer = -1;
-    cam->source->close();
-    cam->streaming = false;
+    close_source(cam);
     if (err.empty()) {
         auv_info("%s: end of %s", cam->name.c_str(), cam->device.c_str());
         auv_proc_set_state(cam->proc, AUV_HEARTBEAT_T_STATE_OK, "end of source");
@@ -232,7 +261,8 @@ void on_sim_frame(const lcm_recv_buf_t *, const char *channel, const auv_frame_e
     cam->last_sim_utime = msg->utime;
     cv::Mat frame = auv::vision::mat(img);
     auv_image_free(img);
-    publish(cam, frame);
+    std::vector<uint8_t> reencode;  // the simulator's frames are encoded again (its quality, not ours)
+    publish(cam, frame, reencode);
 }
 
 void start(Camera *cam, const auv_camera_cmd_t *cmd)
@@ -328,6 +358,14 @@ int camera_init(Camera *cam, auv_proc *proc)
     pic.hue = real(cam, "hue", NAN);
     pic.exposure = real(cam, "exposure", NAN);
     pic.gain = real(cam, "gain", NAN);
+    pic.white_balance = real(cam, "white_balance", NAN);
+    pic.pixel_format = auv_proc_string(proc, key(cam, "pixel_format").c_str(), "");
+    // Automatic exposure / white balance: on, off, or (unset) the device's own, unless a
+    // manual value is given.
+    if (auv_config_has(auv_proc_config(proc), key(cam, "exposure_auto").c_str()))
+        pic.exposure_auto = auv_proc_bool(proc, key(cam, "exposure_auto").c_str(), false) ? 1 : 0;
+    if (auv_config_has(auv_proc_config(proc), key(cam, "white_balance_auto").c_str()))
+        pic.white_balance_auto = auv_proc_bool(proc, key(cam, "white_balance_auto").c_str(), false) ? 1 : 0;
     cam->loop = auv_proc_bool(proc, key(cam, "loop").c_str(), true);
     cam->default_fps = std::isnan(pic.fps) || pic.fps <= 0 ? 10 : pic.fps;
     cam->jpeg_quality = int(real(cam, "jpeg_quality", 80));

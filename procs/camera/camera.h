@@ -43,6 +43,7 @@ struct Camera {
 
     std::unique_ptr<Source> source;
     bool streaming = false;
+    int watched_fd = -1;      // the source's ready_fd() while streaming, -1 none
     int frame_timer = -1, retry_timer = -1;
     auv_backoff retry{};  // between attempts to open the source (clock time)
     int32_t sequence = 0;

@@ -1,13 +1,10 @@
-// Frame sources: V4L2 through OpenCV's V4L2 backend, video files through
-// OpenCV's default backends, folders of images read in name order.
+// Frame sources: V4L2 devices (v4l2_source.cpp), video files through OpenCV's
+// backends, folders of images read in name order.
 #include "source.h"
-
-#include <sys/stat.h>
+#include "v4l2_source.h"
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 #include <vector>
 
@@ -17,56 +14,48 @@
 #include "log/log.h"
 
 PictureSettings::PictureSettings()
-    : fps(NAN), brightness(NAN), contrast(NAN), saturation(NAN), hue(NAN), exposure(NAN), gain(NAN)
+    : fps(NAN), brightness(NAN), contrast(NAN), saturation(NAN), hue(NAN), exposure(NAN), gain(NAN),
+      white_balance(NAN)
 {
 }
 
 namespace {
 
-class CaptureSource : public Source {
+class FileSource : public Source {
 public:
-    CaptureSource(std::string path, const PictureSettings &pic, bool v4l2, bool loop)
-        : path_(std::move(path)), pic_(pic), v4l2_(v4l2), loop_(loop)
+    FileSource(std::string path, const PictureSettings &pic, bool loop)
+        : path_(std::move(path)), pic_(pic), loop_(loop)
     {
     }
 
     bool open(std::string *err) override
     {
-        if (v4l2_) {
-            struct stat st;
-            if (stat(path_.c_str(), &st) != 0) {
-                *err = path_ + ": no such video device (" + strerror(errno) + ")";
-                return false;
-            }
-        }
         bool ok = false;
         try {
-            ok = v4l2_ ? cap_.open(path_, cv::CAP_V4L2) : cap_.open(path_);
+            ok = cap_.open(path_);
         } catch (const cv::Exception &e) {
             *err = path_ + ": " + e.err;
             return false;
         }
         if (!ok || !cap_.isOpened()) {
-            *err = path_ + (v4l2_ ? ": cannot open the V4L2 device" : ": cannot open the video file");
+            *err = path_ + ": cannot open the video file";
             return false;
         }
-        if (v4l2_) apply_settings();
         return true;
     }
 
-    bool read(cv::Mat &frame, std::string *err) override
+    bool read(cv::Mat &frame, std::vector<uint8_t> *encoded, std::string *err) override
     {
         err->clear();
+        if (encoded) encoded->clear();
         try {
             if (cap_.read(frame) && !frame.empty()) return true;
-            if (!v4l2_ && loop_ && cap_.set(cv::CAP_PROP_POS_FRAMES, 0) && cap_.read(frame) &&
-                !frame.empty())
+            if (loop_ && cap_.set(cv::CAP_PROP_POS_FRAMES, 0) && cap_.read(frame) && !frame.empty())
                 return true;
         } catch (const cv::Exception &e) {
             *err = path_ + ": " + e.err;
             return false;
         }
-        if (v4l2_) *err = path_ + ": the device gave no frame";
         return false;
     }
 
@@ -80,34 +69,9 @@ public:
     }
 
 private:
-    // Each configured setting the device does not take is reported once, by name.
-    void apply_settings()
-    {
-        struct {
-            const char *name;
-            int prop;
-            double value;
-        } settings[] = {
-            {"width", cv::CAP_PROP_FRAME_WIDTH, pic_.width > 0 ? double(pic_.width) : std::nan("")},
-            {"height", cv::CAP_PROP_FRAME_HEIGHT, pic_.height > 0 ? double(pic_.height) : std::nan("")},
-            {"fps", cv::CAP_PROP_FPS, pic_.fps},
-            {"brightness", cv::CAP_PROP_BRIGHTNESS, pic_.brightness},
-            {"contrast", cv::CAP_PROP_CONTRAST, pic_.contrast},
-            {"saturation", cv::CAP_PROP_SATURATION, pic_.saturation},
-            {"hue", cv::CAP_PROP_HUE, pic_.hue},
-            {"exposure", cv::CAP_PROP_EXPOSURE, pic_.exposure},
-            {"gain", cv::CAP_PROP_GAIN, pic_.gain},
-        };
-        for (const auto &s : settings) {
-            if (std::isnan(s.value)) continue;
-            if (!cap_.set(s.prop, s.value))
-                auv_warn(path_.c_str(), "the device has no %s setting (wanted %g)", s.name, s.value);
-        }
-    }
-
     std::string path_;
     PictureSettings pic_;
-    bool v4l2_, loop_;
+    bool loop_;
     cv::VideoCapture cap_;
 };
 
@@ -143,9 +107,10 @@ public:
     }
 
     // An unreadable image is reported by name and skipped.
-    bool read(cv::Mat &frame, std::string *err) override
+    bool read(cv::Mat &frame, std::vector<uint8_t> *encoded, std::string *err) override
     {
         err->clear();
+        if (encoded) encoded->clear();
         for (size_t tries = 0; tries < files_.size(); tries++) {
             if (next_ >= files_.size()) {
                 if (!loop_) return false;
@@ -180,9 +145,8 @@ private:
 
 std::unique_ptr<Source> make_source(const std::string &device, const PictureSettings &pic, bool loop)
 {
-    if (device.rfind("/dev/", 0) == 0)
-        return std::make_unique<CaptureSource>(device, pic, true, loop);
+    if (device.rfind("/dev/", 0) == 0) return make_v4l2_source(device, pic);
     std::error_code ec;
     if (std::filesystem::is_directory(device, ec)) return std::make_unique<FolderSource>(device, pic, loop);
-    return std::make_unique<CaptureSource>(device, pic, false, loop);
+    return std::make_unique<FileSource>(device, pic, loop);
 }

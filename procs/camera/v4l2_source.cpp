@@ -54,10 +54,13 @@ public:
     bool open(std::string *err) override
     {
         fd_ = ::open(path_.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
-        if (fd_ < 0) return fail(err, std::string("cannot open the V4L2 device (") + strerror(errno) + ")");
+        if (fd_ < 0)
+            return fail(err, std::string(errno == ENOENT ? "no such video device (" : "cannot open the V4L2 device (") +
+                                 strerror(errno) + ")");
         v4l2_capability cap{};
         if (xioctl(fd_, VIDIOC_QUERYCAP, &cap) < 0)
-            return fail(err, std::string("not a V4L2 device (VIDIOC_QUERYCAP: ") + strerror(errno) + ")");
+            return fail(err, std::string("cannot open the V4L2 device: not a video device (VIDIOC_QUERYCAP: ") +
+                                 strerror(errno) + ")");
         uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
         if (!(caps & V4L2_CAP_VIDEO_CAPTURE) || !(caps & V4L2_CAP_STREAMING))
             return fail(err, "the device does not capture video by streaming");
@@ -69,46 +72,46 @@ public:
         return true;
     }
 
+    // The newest frame the device has captured and this source has not delivered yet; if
+    // there is none, waits for the next (up to three frame periods, at least 1 s).
     bool read(cv::Mat &frame, std::vector<uint8_t> *encoded, std::string *err) override
     {
         err->clear();
         if (encoded) encoded->clear();
-        v4l2_buffer newest{};
-        bool have = false;
-        // Whatever is ready: keep the newest, give the older ones back to the driver.
-        for (int pass = 0; pass < 2 && !have; pass++) {
-            if (pass == 1) {
-                // Nothing ready: wait for the next frame, up to three frame periods (at least 1 s).
-                double period = rate_ > 0 ? 1.0 / rate_ : 0.1;
-                pollfd p{fd_, POLLIN, 0};
-                int r = poll(&p, 1, int(std::max(1.0, 3 * period) * 1000));
-                if (r == 0) {
-                    *err = path_ + ": the device gave no frame for " +
-                           std::to_string(int(std::max(1.0, 3 * period))) + " s";
-                    return false;
-                }
+        if (!take_ready(err)) return false;
+        if (!held_) {
+            double wait = std::max(1.0, rate_ > 0 ? 3.0 / rate_ : 0.3);
+            pollfd p{fd_, POLLIN, 0};
+            if (poll(&p, 1, int(wait * 1000)) == 0) {
+                *err = path_ + ": the device gave no frame for " + std::to_string(int(wait)) + " s";
+                return false;
             }
-            for (;;) {
-                v4l2_buffer b{};
-                b.type = type_;
-                b.memory = V4L2_MEMORY_MMAP;
-                if (xioctl(fd_, VIDIOC_DQBUF, &b) < 0) {
-                    if (errno == EAGAIN) break;
-                    *err = path_ + ": VIDIOC_DQBUF: " + strerror(errno);
-                    return false;
-                }
-                if (have) requeue(newest);
-                newest = b;
-                have = true;
+            if (!take_ready(err)) return false;
+            if (!held_) {
+                *err = path_ + ": the device said a frame was ready and gave none";
+                return false;
             }
         }
-        bool ok = convert(newest, frame, encoded, err);
-        requeue(newest);
+        bool ok = convert(held_buf_, frame, encoded, err);
+        requeue(held_buf_);
+        held_ = false;
         return ok;
+    }
+
+    int ready_fd() const override { return fd_; }
+
+    // Every captured frame is taken from the driver as it comes: the newest is held, the
+    // one held before goes back to the driver, so its queue never fills and the frame a
+    // read delivers is at most one frame period old.
+    void on_ready() override
+    {
+        std::string err;
+        if (!take_ready(&err)) auv_warn(path_.c_str(), "%s", err.c_str());
     }
 
     void close() override
     {
+        held_ = false;
         if (fd_ < 0) return;
         xioctl(fd_, VIDIOC_STREAMOFF, &type_);
         for (auto &b : buffers_)
@@ -296,6 +299,24 @@ private:
         return true;
     }
 
+    // Dequeues whatever the driver has ready, keeping the newest in held_buf_.
+    bool take_ready(std::string *err)
+    {
+        for (;;) {
+            v4l2_buffer b{};
+            b.type = type_;
+            b.memory = V4L2_MEMORY_MMAP;
+            if (xioctl(fd_, VIDIOC_DQBUF, &b) < 0) {
+                if (errno == EAGAIN) return true;
+                *err = path_ + ": VIDIOC_DQBUF: " + strerror(errno);
+                return false;
+            }
+            if (held_) requeue(held_buf_);
+            held_buf_ = b;
+            held_ = true;
+        }
+    }
+
     void requeue(v4l2_buffer &b)
     {
         if (xioctl(fd_, VIDIOC_QBUF, &b) < 0) auv_warn(path_.c_str(), "VIDIOC_QBUF: %s", strerror(errno));
@@ -346,6 +367,8 @@ private:
     int width_ = 0, height_ = 0;
     double rate_ = 0;
     std::vector<Buffer> buffers_;
+    v4l2_buffer held_buf_{};  // the newest frame taken from the driver, not delivered yet
+    bool held_ = false;
 };
 
 }  // namespace

@@ -5,8 +5,8 @@
  *   AUV_UVC_EMU_DEVICE  the path it plays (e.g. /dev/video-emu0); every other path is the
  *                       real one
  *   AUV_UVC_EMU_FRAMES  a folder of JPEG files: the MJPEG frames, in name order, looping;
- *                       the YUYV and GREY frames are a pattern whose first row carries the
- *                       frame's sequence number
+ *                       a YUYV frame is uniform grey, its luma 20 + 8 * (sequence % 25), so
+ *                       a test can tell which capture it was given
  *   AUV_UVC_EMU_LOG     a file where every setting that reached the "driver" is written, one
  *                       line each (S_FMT, S_PARM, S_CTRL), for the test to read
  *
@@ -220,10 +220,12 @@ static void capture_into(uint32_t b, uint32_t seq)
         memcpy(cam.mem[b], cam.jpeg[k], cam.jpeg_len[k]);
         cam.used[b] = (uint32_t)cam.jpeg_len[k];
     } else {
-        uint32_t bpp = cam.pixfmt == V4L2_PIX_FMT_YUYV ? 2 : 1;
-        uint32_t n = cam.width * cam.height * bpp;
-        for (uint32_t i = 0; i < n; i++) cam.mem[b][i] = (uint8_t)((i / bpp / 8 + seq) & 0xff);
-        memcpy(cam.mem[b], &seq, sizeof seq); /* the sequence, for the test to read back */
+        uint32_t n = cam.width * cam.height * 2;
+        uint8_t luma = (uint8_t)(20 + 8 * (seq % 25));
+        for (uint32_t i = 0; i < n; i += 2) {
+            cam.mem[b][i] = luma;
+            cam.mem[b][i + 1] = 128;
+        }
         cam.used[b] = n;
     }
     cam.seq_of[b] = seq;
