@@ -20,8 +20,11 @@ for _path in (ROOT / 'script' / 'lib', BUILD / 'gen' / 'python'):
     if str(_path) not in sys.path:
         sys.path.append(str(_path))
 
-# Ports from a range no other project default uses; the pid keeps parallel runs apart.
-_ports = itertools.count(30000 + (os.getpid() % 500) * 40)
+# Ports from a range no other project default uses; the pid keeps parallel runs apart
+# (a whole suite takes about 300 ports: each run gets a block of 400 of its own, so two
+# suites at once, say two users' on one machine, rarely meet: LCM's shared port needs
+# the same user on both sides).
+_ports = itertools.count(30000 + (os.getpid() % 85) * 400)
 
 
 @pytest.fixture

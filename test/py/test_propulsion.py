@@ -174,12 +174,12 @@ def test_recomputed_on_every_state_and_on_the_timer(prop, bus):
 
 
 def feed_states(bus, seconds, period=0.05, **kw):
+    """States for a while; returns the last one sent."""
     end = time.monotonic() + seconds
     last = None
     while time.monotonic() < end:
-        s = state(**kw)
-        bus.publish('STATE', s)
-        last = time.monotonic()
+        last = state(**kw)
+        bus.publish('STATE', last)
         time.sleep(period)
     return last
 
@@ -187,13 +187,15 @@ def feed_states(bus, seconds, period=0.05, **kw):
 def test_stale_state_zeroes_within_limit(prop, bus):
     bus.publish('HEARTBEAT', heartbeat())
     bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
-    last = feed_states(bus, 0.5)
-    # The states stop: zero once the last is 0.5 s old, within 0.25 s of that.
+    last_state = feed_states(bus, 0.5)
+    last = bus.timed('THRUST')[-1][0]  # about when the last state was answered (for the window below)
+    # The states stop: zero once the last is 0.5 s old, within 0.25 s of that. Message time:
+    # the THRUST's utime (when propulsion decided) against the last state's.
     got = bus.wait('THRUST', lambda m: m.reason.startswith('stale state'), timeout=3)
     assert got is not None, prop.log()
     t, m = got
     assert zero(m)
-    waited = t - last
+    waited = (m.utime - last_state.utime) / 1e6
     print('stale state: thrusters zero %.3f s after the last state' % waited)
     assert 0.5 <= waited <= 0.75
     # Everything before was following the waypoint.
@@ -249,20 +251,21 @@ def test_state_from_the_future_still_goes_stale(prop, bus):
     bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
     s = state()
     s.utime += 3600 * 10**6
+    sent = now_us()  # before it can have been received
     bus.publish('STATE', s)
-    last = time.monotonic()
     got = bus.wait('THRUST', lambda m: m.reason.startswith('stale state'), timeout=3)
     assert got is not None, prop.log()
     t, m = got
     assert zero(m)
-    assert 0.5 <= t - last <= 0.75
+    assert 0.5 <= (m.utime - sent) / 1e6 <= 0.75
 
 
 def test_source_stopping_zeroes_at_once(prop, bus):
     bus.publish('HEARTBEAT', heartbeat())
     bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
     feed_states(bus, 0.3)
-    bus.publish('HEARTBEAT', heartbeat(st=heartbeat_t.STATE_STOPPING))
+    stopping = heartbeat(st=heartbeat_t.STATE_STOPPING)
+    bus.publish('HEARTBEAT', stopping)
     t0 = time.monotonic()
     # States keep coming: the answer to the next one is zero.
     end = t0 + 2
@@ -272,12 +275,14 @@ def test_source_stopping_zeroes_at_once(prop, bus):
         time.sleep(0.02)
         got = bus.wait('THRUST', lambda m: 'has stopped' in m.reason, timeout=0)
     assert got is not None, prop.log()
-    print('source stopping: thrusters zero %.3f s after its last heartbeat' % (got[0] - t0))
-    assert zero(got[1]) and got[0] - t0 <= 0.25
+    waited = (got[1].utime - stopping.utime) / 1e6
+    print('source stopping: thrusters zero %.3f s after its last heartbeat' % waited)
+    assert zero(got[1]) and waited <= 0.25
 
 
 def test_source_heartbeat_lost(prop, bus):
-    bus.publish('HEARTBEAT', heartbeat())
+    last_hb = heartbeat()
+    bus.publish('HEARTBEAT', last_hb)
     t_hb = time.monotonic()
     bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
     end = t_hb + 3
@@ -287,7 +292,8 @@ def test_source_heartbeat_lost(prop, bus):
         time.sleep(0.02)
         got = bus.wait('THRUST', lambda m: 'heartbeat' in m.reason and 'lost' in m.reason, timeout=0)
     assert got is not None, prop.log()
-    waited = got[0] - t_hb
+    # Message time: the THRUST's utime against the last heartbeat's (made before it was sent).
+    waited = (got[1].utime - last_hb.utime) / 1e6
     print('source silent: thrusters zero %.3f s after its last heartbeat (timeout 1.5 s)' % waited)
     assert zero(got[1])
     assert 1.5 <= waited <= 1.5 + 0.25
