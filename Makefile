@@ -91,11 +91,11 @@ LOGGER_QUEUE := $(BUILD)/lib/auv-logger-queue.so
 UVC_EMU   := $(BUILD)/lib/auv-uvc-emu.so
 
 .PHONY: all build-all deps test test-unit test-py run bench-lcm spy fuzz fuzz-build clean \
-        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot test-faults
+        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot sweep test-faults
 
 # Public targets run the set-up, then a second make that sees the installed
 # packages when it parses (pkg-config is read then).
-all test test-unit test-py plot run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind spy fuzz replay test-faults: deps
+all test test-unit test-py plot sweep run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind spy fuzz replay test-faults: deps
 deps:
 	@script/deps
 all:
@@ -205,7 +205,7 @@ WARP ?= 4
 MISSION ?= script/missions/demo.auv
 run:
 	@$(MAKE) --no-print-directory build-all
-	$(PYTHON) script/auv-run --config config/sim.conf --mission $(MISSION) --warp $(WARP)
+	$(PYTHON) script/auv-run --config $(or $(CONFIG),config/sim.conf) --mission $(MISSION) --warp $(WARP)
 
 # Plays a recorded run into a fresh behavior process alone: identical, or the first difference.
 replay:
@@ -218,6 +218,14 @@ plot:
 	@test -n "$(RUN)" || { echo "usage: make plot RUN=logs/<run>  (writes logs/<run>/mission.png)"; exit 2; }
 	@test -f "$(RUN)/mission.lcmlog" || { echo "make plot: $(RUN)/mission.lcmlog does not exist"; exit 2; }
 	$(PYTHON) script/auv-plot $(RUN)/mission.lcmlog -o $(RUN)/mission.png --config $(or $(CONFIG),config/sim.conf)
+
+# Missions over N randomized worlds (script/auv-sweep, docs/sweep.md).
+N ?= 100
+JOBS ?= 1
+SEED ?= 1
+sweep:
+	@$(MAKE) --no-print-directory build-all
+	$(PYTHON) script/auv-sweep --n $(N) --jobs $(JOBS) --seed $(SEED) --config $(or $(CONFIG),config/sim.conf) --warp $(WARP)
 
 bench-vm:
 	@$(MAKE) --no-print-directory build-all
