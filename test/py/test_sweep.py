@@ -60,6 +60,7 @@ def test_summary_read_and_failures_named():
 status      0 (ok)
 behaviors
   Dive[1]                        done
+  Waypoint[[3, 1, -1],0]         done
   SearchBins                     timed out: no bin seen
   Surface                        done
 errors      0 reported on ERROR
@@ -68,7 +69,8 @@ score       0.38 m from the pinger (horizontal) at the end, 0.09 m deep
 '''
     r = sw.parse_summary(text)
     assert r['status'] == 0 and r['pinger_m'] == 0.38 and r['marker_m'] is None
-    assert r['behaviors'][1] == ['SearchBins', 'timed out: no bin seen']
+    assert r['behaviors'][1] == ['Waypoint[[3, 1, -1],0]', 'done']
+    assert r['behaviors'][2] == ['SearchBins', 'timed out: no bin seen']
     assert sw.cause_of(r) == 'SearchBins timed out: no bin seen'
     r = sw.parse_summary(text.replace('timed out: no bin seen', 'bin seen at [1, 2, 3]') +
                          'score       marker 1 landed at [3.00, 1.99]: 0.41 m from the nearest bin centre\n')
