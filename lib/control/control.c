@@ -18,6 +18,7 @@ void auv_control_defaults(auv_control_params *p)
     p->cruise_speed = 0.5;
     /* Final approach x'' = g (c/s) e - g x' is critically damped at g = 4 c / s. */
     p->velocity_gain = 4 * p->cruise_speed / p->short_distance;
+    p->max_disturbance = 0.5;
     auv_dynamics_defaults(&p->model);
 }
 
@@ -36,6 +37,12 @@ int auv_control_check(const auv_control_params *p, char *err, size_t errlen)
             snprintf(err, errlen, "%s is %g: it must be a positive number", positive[i].name, positive[i].value);
             return -1;
         }
+    }
+    if (!(p->ki_velocity >= 0) || !(p->ki_depth >= 0) || !(p->max_disturbance >= 0) || !isfinite(p->ki_velocity) ||
+        !isfinite(p->ki_depth) || !isfinite(p->max_disturbance)) {
+        snprintf(err, errlen, "ki_velocity (%g), ki_depth (%g) and max_disturbance (%g) must be 0 or more",
+                 p->ki_velocity, p->ki_depth, p->max_disturbance);
+        return -1;
     }
     if (p->long_distance < p->short_distance) {
         snprintf(err, errlen, "long_distance (%g m) is shorter than short_distance (%g m)", p->long_distance,
@@ -113,9 +120,36 @@ static void waypoint(auv_controller *c, const auv_control_state *s, const double
         }
     }
     track_velocity(p, want, nu, out->accel);
+    c->want[0] = want[0];
+    c->want[1] = want[1];
     out->accel[3] = pd(p->kp_heading, eh, nu[3]);
     out->depth_error = -(t->position[2] - s->position[2]);
     out->accel[2] = pd(p->kp_depth, t->position[2] - s->position[2], nu[2]);
+}
+
+/* Integrates the estimate over the time since the last new state, then adds it to the
+ * demand (turned into the vehicle frame). */
+static void estimate_disturbance(auv_controller *c, const auv_control_state *s, const auv_body_state *body,
+                                 const double want_body[2], auv_control_output *out)
+{
+    const auv_control_params *p = &c->params;
+    double dt = c->last_time > 0 ? s->time - c->last_time : 0;
+    if (s->time > 0 && (dt > 0 || c->last_time <= 0)) c->last_time = s->time;
+    if (dt > 0 && dt < 1.0) { /* a longer gap (a restart, a stall) integrates nothing */
+        double ch = cos(s->heading), sh = sin(s->heading);
+        double eu = want_body[0] - body->nu[0], ev = want_body[1] - body->nu[1];
+        double err[3] = {ch * eu - sh * ev, sh * eu + ch * ev, -out->depth_error};
+        double k[3] = {p->ki_velocity, p->ki_velocity, p->ki_depth};
+        for (int i = 0; i < 3; i++)
+            c->disturbance[i] = fmax(-p->max_disturbance, fmin(p->max_disturbance,
+                                                               c->disturbance[i] + k[i] * err[i] * dt));
+    }
+    double ch = cos(s->heading), sh = sin(s->heading);
+    const double *d = c->disturbance;
+    out->accel[0] += ch * d[0] + sh * d[1];
+    out->accel[1] += -sh * d[0] + ch * d[1];
+    out->accel[2] += d[2];
+    memcpy(out->disturbance, d, sizeof out->disturbance);
 }
 
 void auv_control_update(auv_controller *c, const auv_control_state *in, auv_control_output *out)
@@ -132,6 +166,7 @@ void auv_control_update(auv_controller *c, const auv_control_state *in, auv_cont
     }
     s.heading = auv_dynamics_wrap_angle(in->heading);
     s.yaw_rate = finite_or_zero(in->yaw_rate);
+    s.time = finite_or_zero(in->time);
 
     /* The body-frame state the model needs. */
     auv_body_state body;
@@ -145,6 +180,7 @@ void auv_control_update(auv_controller *c, const auv_control_state *in, auv_cont
     body.nu[3] = s.yaw_rate;
 
     const double stop[2] = {0, 0};
+    double want_body[2] = {0, 0}; /* the horizontal velocity asked for, for the estimate */
     switch (t->mode) {
     case AUV_CONTROL_WAYPOINT:
         waypoint(c, &s, body.nu, out);
@@ -158,6 +194,8 @@ void auv_control_update(auv_controller *c, const auv_control_state *in, auv_cont
         break;
     case AUV_CONTROL_VELOCITY:
         track_velocity(p, t->velocity, body.nu, out->accel);
+        want_body[0] = t->velocity[0];
+        want_body[1] = t->velocity[1];
         out->accel[3] = 2 * sqrt(p->kp_heading) * (t->yaw_rate - body.nu[3]);
         out->depth_error = t->depth + s.position[2];
         out->accel[2] = pd(p->kp_depth, -t->depth - s.position[2], body.nu[2]);
@@ -167,10 +205,16 @@ void auv_control_update(auv_controller *c, const auv_control_state *in, auv_cont
         out->accel[3] = -2 * sqrt(p->kp_heading) * body.nu[3];
         out->depth_error = s.position[2];
         out->accel[2] = pd(p->kp_depth, -s.position[2], body.nu[2]);
+        memset(c->disturbance, 0, sizeof c->disturbance);
+        c->last_time = 0;
         break;
     default: /* idle: no thrust at all */
+        memset(c->disturbance, 0, sizeof c->disturbance);
+        c->last_time = 0;
         return;
     }
+    if (t->mode != AUV_CONTROL_SURFACE)
+        estimate_disturbance(c, &s, &body, t->mode == AUV_CONTROL_WAYPOINT ? c->want : want_body, out);
     auv_dynamics_wrench_for(&p->model, &body, out->accel, out->wrench);
     for (int i = 0; i < 4; i++)
         out->wrench[i] = finite_or_zero(out->wrench[i]);

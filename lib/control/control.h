@@ -24,6 +24,16 @@
  * Hold mode keeps a depth and heading with zero horizontal velocity; velocity
  * mode follows a vehicle-frame velocity and yaw rate at a held depth; surface
  * mode rises to z = 0 with no horizontal velocity and no turning.
+ * Disturbance estimate (a departure from the original controller, for water
+ * that moves): with ki_velocity or ki_depth above 0, the controller learns a
+ * world-frame acceleration d that it adds to every demand, from the integral of
+ * the horizontal velocity's tracking error (ki_velocity, 1/s^2) and of the depth
+ * error (ki_depth, 1/s^3), each axis held within max_disturbance (m/s^2, so it
+ * cannot wind up past what the thrusters give). A steady current or a
+ * buoyancy the model lacks then leaves no standing error in position or depth.
+ * It is kept across requests (the water does not change with the waypoint),
+ * integrated once per new state (the state's time), and cleared by the idle and
+ * surface modes. Both gains 0 (the default): the original law.
  * The accelerations become a wrench through the rigid-body model
  * (lib/dynamics): mass and added mass, inertia, drag at the current velocity,
  * buoyancy and the Coriolis terms.
@@ -60,6 +70,9 @@ typedef struct auv_control_params {
     double kp_depth;       /* 1/s^2 */
     double cruise_speed;   /* m/s */
     double velocity_gain;  /* 1/s */
+    double ki_velocity;    /* 1/s^2: the disturbance estimate from the horizontal velocity error, 0 none */
+    double ki_depth;       /* 1/s^3: the disturbance estimate from the depth error, 0 none */
+    double max_disturbance; /* m/s^2, each axis of the estimate */
     auv_dynamics_params model;
 } auv_control_params;
 
@@ -77,6 +90,7 @@ typedef struct auv_control_state {
     double velocity[3]; /* world */
     double heading;
     double yaw_rate;
+    double time;        /* s, the state's time (for the disturbance estimate's integral) */
 } auv_control_state;
 
 typedef struct auv_control_output {
@@ -86,12 +100,16 @@ typedef struct auv_control_output {
     double heading_error;    /* rad, toward the heading wanted now */
     double depth_error;      /* m, positive when the target is deeper */
     int phase;               /* AUV_CONTROL_TRAVEL... in waypoint mode */
+    double disturbance[3];   /* the estimate, world frame, m/s^2 */
 } auv_control_output;
 
 typedef struct auv_controller {
     auv_control_params params;
     auv_control_target target;
     int phase;
+    double disturbance[3]; /* world-frame acceleration the estimate adds, m/s^2 */
+    double last_time;      /* the state time the estimate was last integrated at, s; 0 none */
+    double want[2];        /* the horizontal velocity the waypoint law asked for, vehicle frame */
 } auv_controller;
 
 /* Parameters as in config/vehicle.conf; velocity_gain critically damped. */

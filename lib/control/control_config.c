@@ -16,6 +16,8 @@ int auv_control_load(auv_control_params *p, const struct auv_config *cfg, char *
         {"propulsion.long_distance", &p->long_distance}, {"propulsion.short_distance", &p->short_distance},
         {"propulsion.big_turn", &p->big_turn},           {"propulsion.kp_heading", &p->kp_heading},
         {"propulsion.kp_depth", &p->kp_depth},           {"propulsion.cruise_speed", &p->cruise_speed},
+        {"propulsion.ki_velocity", &p->ki_velocity},     {"propulsion.ki_depth", &p->ki_depth},
+        {"propulsion.max_disturbance", &p->max_disturbance},
     };
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
         if (auv_config_real(cfg, keys[i].key, *keys[i].value, keys[i].value) == AUV_CONFIG_TYPE) {

@@ -110,9 +110,14 @@ static void passive_forces(const auv_dynamics_params *p, const auv_body_state *s
 {
     double mu = p->mass + p->added_mass[0], mv = p->mass + p->added_mass[1];
     double u = s->nu[0], v = s->nu[1], w = s->nu[2], r = s->nu[3];
-    f[0] = mv * v * r - (p->linear_drag[0] + p->quadratic_drag[0] * fabs(u)) * u;
-    f[1] = -mu * u * r - (p->linear_drag[1] + p->quadratic_drag[1] * fabs(v)) * v;
-    f[2] = buoyancy_at(p, s->position[2]) - (p->linear_drag[2] + p->quadratic_drag[2] * fabs(w)) * w;
+    /* The velocity through the water, for the drag: over ground less the current. */
+    double c = cos(s->heading), sn = sin(s->heading);
+    double ur = u - (c * s->current[0] + sn * s->current[1]);
+    double vr = v - (-sn * s->current[0] + c * s->current[1]);
+    double wr = w - s->current[2];
+    f[0] = mv * v * r - (p->linear_drag[0] + p->quadratic_drag[0] * fabs(ur)) * ur;
+    f[1] = -mu * u * r - (p->linear_drag[1] + p->quadratic_drag[1] * fabs(vr)) * vr;
+    f[2] = buoyancy_at(p, s->position[2]) - (p->linear_drag[2] + p->quadratic_drag[2] * fabs(wr)) * wr;
     f[3] = -(mv - mu) * u * v - (p->linear_drag[3] + p->quadratic_drag[3] * fabs(r)) * r;
 }
 
@@ -172,6 +177,7 @@ static void offset(const auv_body_state *s, const double d[8], double h, auv_bod
     out->heading = s->heading + h * d[3];
     for (int i = 0; i < 4; i++)
         out->nu[i] = s->nu[i] + h * d[4 + i];
+    memcpy(out->current, s->current, sizeof out->current); /* held over a step */
 }
 
 void auv_dynamics_step(const auv_dynamics_params *p, auv_body_state *s, const double wrench[4], double h)

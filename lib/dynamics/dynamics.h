@@ -16,6 +16,12 @@
  * the water (so a vehicle with dead thrusters comes up and floats there).
  * Integrated with fourth-order Runge-Kutta at a fixed step.
  *
+ * Current: the water may move (the state's `current`, world frame). Drag acts on
+ * the velocity through the water, nu - (the current in the vehicle frame); the
+ * Coriolis terms stay on the velocity over ground (a slowly varying current, the
+ * usual simplification). nu, the position and what a DVL measures stay over
+ * ground, so a current shows as a drift the controller has to fight.
+ *
  * The propulsion controller uses the same parameters for its inverse model
  * (accelerations to force and torque); the simulator integrates them.
  */
@@ -43,7 +49,8 @@ typedef struct auv_dynamics_params {
 typedef struct auv_body_state {
     double position[3]; /* world, m */
     double heading;     /* rad, counter-clockwise from +x, wrapped to (-pi, pi] */
-    double nu[4];       /* body frame u, v, w (m/s) and yaw rate r (rad/s) */
+    double nu[4];       /* body frame u, v, w (m/s) and yaw rate r (rad/s), over ground */
+    double current[3];  /* world-frame velocity of the water, m/s (0: still water) */
 } auv_body_state;
 
 /* Sensible values for the vehicle of config/vehicle.conf (30 kg). */

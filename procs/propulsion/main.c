@@ -109,6 +109,7 @@ static void compute(prop_ctx *c)
     memcpy(s.velocity, c->state.velocity, sizeof s.velocity);
     s.heading = c->state.heading;
     s.yaw_rate = c->state.angular_velocity;
+    s.time = (double)c->state.utime * 1e-6;
     auv_control_output out;
     auv_control_update(ctl, &s, &out);
     if (v == GUARD_SURFACE)

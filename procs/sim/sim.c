@@ -37,7 +37,7 @@ int sim_setup(sim_ctx *s, auv_proc *p)
         auv_error("config", "%s", err);
         return -1;
     }
-    if (sim_world_load(&s->world, cfg, err, sizeof err)) {
+    if (sim_world_load(&s->world, cfg, s->seed, err, sizeof err)) {
         auv_error("config", "%s", err);
         return -1;
     }
@@ -92,6 +92,7 @@ void sim_teardown(sim_ctx *s)
     sim_acoustics_free(&s->acoustics);
     sim_dac_free(&s->dac);
     sim_cameras_free(s->cameras);
+    sim_world_free(&s->world);
     s->cameras = NULL;
 }
 

@@ -6,7 +6,7 @@
 
 #include "settings.h"
 
-int sim_world_load(sim_world *w, const auv_config *cfg, char *err, size_t errlen)
+int sim_world_load(sim_world *w, const auv_config *cfg, uint32_t seed, char *err, size_t errlen)
 {
     memset(w, 0, sizeof *w);
     auv_pool_defaults(&w->pool);
@@ -34,19 +34,65 @@ int sim_world_load(sim_world *w, const auv_config *cfg, char *err, size_t errlen
     sim_vec3(&s, "sim.dropper_offset", offset, w->dropper_offset);
     w->marker_sink_speed = sim_real_in(&s, "sim.marker_sink_speed", 0.5, 0.01, 100);
     w->marker_drag_time = sim_real_in(&s, "sim.marker_drag_time", 0.3, 0.001, 100);
+    const double still[3] = {0, 0, 0};
+    sim_vec3(&s, "sim.current", still, w->current_mean);
+    w->current_gust = sim_real_in(&s, "sim.current_gust", 0, 0, 5);
+    w->current_tau = sim_real_in(&s, "sim.current_tau", 30, 0.1, 1e6);
+    w->thruster_tau = sim_real_in(&s, "sim.thruster_tau", 0, 0, 10);
+    w->thruster_dead_band = sim_real_in(&s, "sim.thruster_dead_band", 0, 0, 100);
+    for (int i = 0; i < 3; i++)
+        if (!(fabs(w->current_mean[i]) <= 5))
+            sim_settings_fail(&s, "sim.current [%g, %g, %g]: each component within 5 m/s", w->current_mean[0],
+                              w->current_mean[1], w->current_mean[2]);
+    w->current_noise = sim_noise_new(seed, "current");
+    /* The gust starts from its own stationary spread, not from still water. */
+    for (int i = 0; i < 3; i++) w->gust[i] = sim_noise_gauss(w->current_noise, w->current_gust);
+    for (int i = 0; i < 3; i++) w->body.current[i] = w->current_mean[i] + w->gust[i];
     return sim_settings_status(&s, err, errlen);
+}
+
+void sim_world_free(sim_world *w)
+{
+    sim_noise_free(w->current_noise);
+    w->current_noise = NULL;
 }
 
 void sim_world_set_outputs(sim_world *w, const double *volts_by_channel, size_t n_channels)
 {
-    auv_thrusters_from_outputs(&w->thrusters, volts_by_channel, n_channels, w->force);
-    auv_thrusters_wrench(&w->thrusters, w->force, w->wrench);
+    auv_thrusters_from_outputs(&w->thrusters, volts_by_channel, n_channels, w->force_asked);
+    for (size_t i = 0; i < w->thrusters.n; i++)
+        if (fabs(w->force_asked[i]) < w->thruster_dead_band) w->force_asked[i] = 0;
+    if (w->thruster_tau <= 0) {
+        memcpy(w->force, w->force_asked, sizeof w->force);
+        auv_thrusters_wrench(&w->thrusters, w->force, w->wrench);
+    }
 }
 
 void sim_world_thrusters_dead(sim_world *w)
 {
+    memset(w->force_asked, 0, sizeof w->force_asked);
     memset(w->force, 0, sizeof w->force);
     memset(w->wrench, 0, sizeof w->wrench);
+}
+
+/* The water's gust, one step of a first-order Gauss-Markov process (exact for the step):
+ * g' = g e^(-h/tau) + sigma sqrt(1 - e^(-2h/tau)) n, whose spread stays sigma. */
+static void step_current(sim_world *w, double h)
+{
+    double a = exp(-h / w->current_tau), b = w->current_gust * sqrt(1 - a * a);
+    for (int i = 0; i < 3; i++) {
+        w->gust[i] = w->gust[i] * a + (b > 0 ? sim_noise_gauss(w->current_noise, b) : 0);
+        w->body.current[i] = w->current_mean[i] + w->gust[i];
+    }
+}
+
+/* The thrusters spin up and down toward what they are asked, first order. */
+static void step_thrusters(sim_world *w, double h)
+{
+    if (w->thruster_tau <= 0) return;
+    double k = 1 - exp(-h / w->thruster_tau);
+    for (size_t i = 0; i < w->thrusters.n; i++) w->force[i] += (w->force_asked[i] - w->force[i]) * k;
+    auv_thrusters_wrench(&w->thrusters, w->force, w->wrench);
 }
 
 static void step_marker(sim_world *w, sim_marker *m, double h)
@@ -72,6 +118,8 @@ static void step_marker(sim_world *w, sim_marker *m, double h)
 void sim_world_step(sim_world *w)
 {
     double h = w->dynamics.step;
+    step_current(w, h);
+    step_thrusters(w, h);
     auv_dynamics_step(&w->dynamics, &w->body, w->wrench, h);
     /* The floor and the walls stop the vehicle, as they would. */
     double floor_z = auv_pool_floor_z(&w->pool);

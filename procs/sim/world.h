@@ -8,6 +8,7 @@
 #include <stddef.h>
 
 #include "dynamics/dynamics.h"
+#include "noise.h"
 #include "pool/pool.h"
 #include "thruster/thruster.h"
 
@@ -29,7 +30,18 @@ typedef struct {
     auv_body_state body;
     double time;                          /* simulated seconds since start */
     double force[AUV_THRUSTER_MAX];       /* N per thruster as applied */
+    double force_asked[AUV_THRUSTER_MAX]; /* N per thruster the outputs ask for */
     double wrench[4];
+
+    /* the water: a mean current and a first-order Gauss-Markov gust about it (world frame) */
+    double current_mean[3];               /* m/s, sim.current */
+    double current_gust;                  /* m/s, the gust's standard deviation */
+    double current_tau;                   /* s, its time constant */
+    double gust[3];                       /* the gust now */
+    sim_noise *current_noise;
+    /* the thrusters: first-order spin-up and a dead band */
+    double thruster_tau;                  /* s, 0: at once */
+    double thruster_dead_band;            /* N: asked for less than this, a thruster does not turn */
 
     /* markers */
     int markers_loaded;                   /* left in the dropper */
@@ -43,14 +55,15 @@ typedef struct {
 /* Reads the pool, dynamics, propulsion (thruster geometry and model) and
  * sim sections; the vehicle starts at sim.start_position with sim.start_heading.
  * 0, or -1 with the reason in err. */
-int sim_world_load(sim_world *w, const auv_config *cfg, char *err, size_t errlen);
+int sim_world_load(sim_world *w, const auv_config *cfg, uint32_t seed, char *err, size_t errlen);
+void sim_world_free(sim_world *w);
 
 /* Thrust of every thruster from the DAC's analog outputs (volts by channel). */
 void sim_world_set_outputs(sim_world *w, const double *volts_by_channel, size_t n_channels);
 /* Thrusters stop (the DAC lost power or the simulator was told so). */
 void sim_world_thrusters_dead(sim_world *w);
 
-/* One fixed step: the body and the falling markers. */
+/* One fixed step: the water, the thrusters' spin, the body and the falling markers. */
 void sim_world_step(sim_world *w);
 
 /* Releases a marker at the dropper; false when none is left. */

@@ -20,6 +20,10 @@ extern "C" {
 
 namespace {
 
+struct Standing {
+    double horizontal, depth, disturbance_x;
+};
+
 const double CONTROL_PERIOD = 0.05; /* 20 Hz, the propulsion process's slowest rate */
 
 struct Loop {
@@ -65,11 +69,14 @@ void observe(const auv_body_state *b, auv_control_state *s)
     s->yaw_rate = b->nu[3];
 }
 
+double now_of(const Loop *l) { return l->time + 1; /* state times start at 1 s: 0 reads as none */ }
+
 /* One control period: what the thrusters really deliver drives the model. */
 void loop_step(Loop *l, auv_control_output *out)
 {
     auv_control_state s;
     observe(&l->body, &s);
+    s.time = now_of(l);
     auv_control_update(&l->ctl, &s, out);
     auv_thrust_cmd cmd;
     auv_thrusters_command(&l->thr, out->wrench, &cmd);
@@ -244,7 +251,7 @@ void test_bad_state_gives_finite_wrench(void **)
     t.position[0] = std::numeric_limits<double>::quiet_NaN();
     auv_control_set_target(&c, &t);
     const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
-    auv_control_state s = {{nan, 1, inf}, {inf, nan, -inf}, nan, inf};
+    auv_control_state s = {{nan, 1, inf}, {inf, nan, -inf}, nan, inf, nan};
     for (int mode = -1; mode <= 5; mode++) {
         t.mode = mode;
         auv_control_set_target(&c, &t);
@@ -269,6 +276,63 @@ void test_parameters_checked(void **)
     assert_non_null(std::strstr(err, "kp_depth"));
 }
 
+/* In a current of 0.27 m/s, with a vehicle more buoyant than the controller's model: the
+ * disturbance estimate leaves no standing error at the waypoint, the original law does. */
+Standing hold_in_current(double ki_velocity, double ki_depth)
+{
+    Loop l;
+    loop_init(&l, 0, 0, -1, 0);
+    l.params.ki_velocity = ki_velocity;
+    l.params.ki_depth = ki_depth;
+    auv_control_init(&l.ctl, &l.params);
+    l.body.current[0] = 0.25;
+    l.body.current[1] = -0.1;
+    auv_control_target t;
+    std::memset(&t, 0, sizeof t);
+    t.mode = AUV_CONTROL_WAYPOINT;
+    t.position[0] = 3;
+    t.position[2] = -1;
+    t.heading = 0;
+    auv_control_set_target(&l.ctl, &t);
+    auv_control_output out;
+    while (l.time < 120) loop_step(&l, &out);
+    Standing r;
+    r.horizontal = std::hypot(l.body.position[0] - 3, l.body.position[1]);
+    r.depth = std::fabs(l.body.position[2] + 1);
+    r.disturbance_x = out.disturbance[0];
+    return r;
+}
+
+void test_disturbance_estimate_holds_against_current(void **)
+{
+    Standing plain = hold_in_current(0, 0), estimated = hold_in_current(1, 1);
+    print_message("standing error in a 0.27 m/s current: %.3f m and %.3f m deep (original law), "
+                  "%.4f m and %.4f m deep (estimate, %.3f m/s^2 east)\n",
+                  plain.horizontal, plain.depth, estimated.horizontal, estimated.depth, estimated.disturbance_x);
+    assert_true(plain.horizontal > 0.02 && plain.depth > 0.003);
+    assert_true(estimated.horizontal < 0.005 && estimated.depth < 0.001);
+    /* The water pushes east, and the model knows no current: the estimate asks for a push west. */
+    assert_true(estimated.disturbance_x < 0);
+    /* Surface mode clears it. */
+    Loop l;
+    loop_init(&l, 0, 0, -1, 0);
+    l.params.ki_velocity = 1;
+    auv_control_init(&l.ctl, &l.params);
+    l.body.current[0] = 0.25;
+    auv_control_target t;
+    std::memset(&t, 0, sizeof t);
+    t.mode = AUV_CONTROL_HOLD;
+    t.depth = 1;
+    auv_control_set_target(&l.ctl, &t);
+    auv_control_output out;
+    while (l.time < 20) loop_step(&l, &out);
+    assert_true(std::fabs(out.disturbance[0]) > 0.01);
+    t.mode = AUV_CONTROL_SURFACE;
+    auv_control_set_target(&l.ctl, &t);
+    loop_step(&l, &out);
+    assert_true(out.disturbance[0] == 0 && l.ctl.disturbance[0] == 0);
+}
+
 } // namespace
 
 int main(void)
@@ -284,6 +348,7 @@ int main(void)
         cmocka_unit_test(test_kp_depth_trades_speed_for_depth),
         cmocka_unit_test(test_bad_state_gives_finite_wrench),
         cmocka_unit_test(test_parameters_checked),
+        cmocka_unit_test(test_disturbance_estimate_holds_against_current),
     };
     return cmocka_run_group_tests(tests, nullptr, nullptr);
 }

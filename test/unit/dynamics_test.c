@@ -140,10 +140,35 @@ static void test_bad_input(void **state)
     assert_non_null(strstr(err, "step"));
 }
 
+/* In a current, an unpowered vehicle is carried along at the water's speed (drag acts on
+ * the velocity through the water), whatever its heading; still water leaves it at rest. */
+static void test_current_carries_the_vehicle(void **state)
+{
+    (void)state;
+    auv_dynamics_params p;
+    auv_body_state s;
+    start(&p, &s, -2);
+    p.buoyancy = 0; /* neutral: nothing vertical */
+    s.heading = 0.7;
+    s.current[0] = 0.2;
+    s.current[1] = -0.1;
+    const double none[4] = {0, 0, 0, 0};
+    auv_dynamics_advance(&p, &s, none, 120);
+    double v[3];
+    auv_dynamics_world_velocity(&s, v);
+    assert_true(fabs(v[0] - 0.2) < 1e-3 && fabs(v[1] + 0.1) < 1e-3 && fabs(v[2]) < 1e-9);
+    assert_true(s.current[0] == 0.2 && s.current[1] == -0.1); /* the step keeps the water */
+    start(&p, &s, -2);
+    p.buoyancy = 0;
+    auv_dynamics_advance(&p, &s, none, 10);
+    assert_true(fabs(s.nu[0]) < 1e-12 && fabs(s.nu[1]) < 1e-12);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_terminal_velocity_surge_and_heave),
+        cmocka_unit_test(test_current_carries_the_vehicle),
         cmocka_unit_test(test_dead_thrusters_surface),
         cmocka_unit_test(test_turn_in_a_circle),
         cmocka_unit_test(test_wrench_for_inverts_accel),
