@@ -38,8 +38,11 @@ class Peer:
         self._lock = threading.Lock()
         self._ready = threading.Event()
         threading.Thread(target=self._read, daemon=True).start()
-        if not self._ready.wait(10):
-            raise RuntimeError('modbus peer did not start: ' + self.proc.stderr.read())
+        # Starting pymodbus takes seconds on a loaded machine: a generous wait, not a judgement.
+        if not self._ready.wait(60):
+            self.proc.kill()  # else reading its stderr would wait for it forever
+            _, err = self.proc.communicate()
+            raise RuntimeError('modbus peer did not start within 60 s: ' + err)
         if tcp_port:  # listening once it accepts a connection
             end = time.monotonic() + 10
             while True:
