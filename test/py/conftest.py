@@ -20,11 +20,12 @@ for _path in (ROOT / 'script' / 'lib', BUILD / 'gen' / 'python'):
     if str(_path) not in sys.path:
         sys.path.append(str(_path))
 
-# Ports from a range no other project default uses; the pid keeps parallel runs apart
-# (a whole suite takes about 300 ports: each run gets a block of 400 of its own, so two
-# suites at once, say two users' on one machine, rarely meet: LCM's shared port needs
-# the same user on both sides).
-_ports = itertools.count(30000 + (os.getpid() % 85) * 400)
+# Ports below the kernel's ephemeral range (32768 up: a socket bound there by anyone, an
+# outgoing connection's say, takes the port from a test's multicast group), and apart from
+# other project defaults. The pid keeps parallel runs apart: a whole suite takes about 300
+# ports, each run gets a block of 300 of its own, so two suites at once (two users' on one
+# machine, whose LCM sockets cannot share a port) rarely meet.
+_ports = itertools.count(11000 + (os.getpid() % 70) * 300)
 
 
 @pytest.fixture

@@ -6,6 +6,8 @@ import subprocess
 import threading
 import time
 
+import pytest
+
 import cv2
 import numpy as np
 
@@ -52,7 +54,11 @@ def test_down_camera_frames_only_while_on_and_showing_the_bin_below(bin_path, ru
         time.sleep(0.8)
         n_after = len(frames.msgs)
         frames.close()
-    assert 8 <= n_on <= 13, '%d frames in 2.2 s at 5 a second' % n_on
+    # Five a second by the frames' own times (how many fit in the test's 2.2 s of wall time
+    # depends on the machine's load, not on the simulator).
+    assert n_on >= 4, '%d frames in 2.2 s at 5 a second' % n_on
+    spacing = [(b.utime - a.utime) / 1e6 for a, b in zip(frames.msgs, frames.msgs[1:n_on])]
+    assert sum(spacing) / len(spacing) == pytest.approx(0.2, rel=0.1), spacing
     assert n_after == n_on, 'frames kept coming after MODE_OFF'
     seqs = [m.sequence for m in frames.msgs]
     assert seqs == list(range(len(seqs)))

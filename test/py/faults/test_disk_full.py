@@ -72,9 +72,14 @@ def mission_on_a_small_disk(tmp_path, lcm_url):
     # The LCM log went through the full spell whole: the logger did not stop, and every
     # tick of the behavior is in it.
     assert_log_complete(run / 'mission.lcmlog')
-    # Nothing was lost: the behavior's state log has a line per tick, across the full spell.
+    # Nothing was lost: the behavior's state log has its line for every tick the LCM log holds,
+    # across the full spell (each line names its tick by the mission time it carries).
     lines = (run / 'state.log').read_text().splitlines()
-    ticks = [float(l.split(' t ')[1].split()[0]) for l in lines if ' t ' in l]
-    assert len(ticks) > 100
-    gaps = [b - a for a, b in zip(ticks, ticks[1:])]
-    assert max(gaps) < 0.35, max(gaps)
+    logged = {round(float(l.split(' t ')[1].split()[0]), 3) for l in lines if ' t ' in l}
+    ticks = [auv.tick_t.decode(e.data).utime for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')
+             if e.channel == 'TICK']
+    elapsed = [round((u - ticks[0]) / 1e6, 3) for u in ticks]
+    elapsed = [t for t in elapsed if t <= max(logged)]  # the ticks after the mission's end write none
+    assert len(elapsed) > 100
+    missing = [t for t in elapsed if t not in logged]
+    assert not missing, 'ticks with no state line: %s' % missing[:10]
