@@ -500,6 +500,18 @@ static int arguments(Comp *c, Node *call, int base)
     return call->n;
 }
 
+/* A call of one of this class's methods, known at compile time: `this` (R0) goes
+ * in R[base] as the receiver, the arguments after it, and the call names the
+ * method's function directly. */
+static void this_method_call(Comp *c, Node *e, int base, const Method *m)
+{
+    emit_abc(c, OP_MOVE, base, 0, 0);
+    int nargs = arguments(c, e, base);
+    set_line(c, e);
+    emit_abc(c, OP_CALL, base, nargs, 0);
+    emit(c, (uint32_t)m->fn->index);
+}
+
 /* A bare call name(args), result in base (a fresh top register). */
 static void call_to(Comp *c, Node *e, int base)
 {
@@ -529,11 +541,7 @@ static void call_to(Comp *c, Node *e, int base)
     if (fs->cls) {
         Method *m = scr_class_find_method(fs->cls, s, nargs);
         if (m) {
-            emit_abc(c, OP_MOVE, base, 0, 0);
-            arguments(c, e, base);
-            set_line(c, e);
-            emit_abc(c, OP_CALL, base, nargs, 0);
-            emit(c, (uint32_t)m->fn->index);
+            this_method_call(c, e, base, m);
             return;
         }
         method_named = scr_class_has_method_named(fs->cls, s);
@@ -612,11 +620,7 @@ static void mcall_to(Comp *c, Node *e, int base)
     if (e->a->kind == N_THIS && fs->cls && !c->config) {
         Method *m = scr_class_find_method(fs->cls, s, nargs);
         if (m) {
-            emit_abc(c, OP_MOVE, base, 0, 0);
-            arguments(c, e, base);
-            set_line(c, e);
-            emit_abc(c, OP_CALL, base, nargs, 0);
-            emit(c, (uint32_t)m->fn->index);
+            this_method_call(c, e, base, m);
             return;
         }
     }

@@ -463,9 +463,13 @@ static Node *expression(Parser *p)
 
 static Node *statement(Parser *p);
 
-/* Skips to where a statement may start: after a ';', or before a '}' or a keyword
- * that starts a statement, keeping nested brackets together. */
-static void sync_statement(Parser *p)
+/* Error recovery: skips tokens to where parsing may resume, keeping nested brackets
+ * together. At depth 0 it stops after a ';' or before a token `resumes_at` accepts.
+ * Inside statements every bracket nests; between declarations only braces do, and a
+ * block that closes back to depth 0 ends the skip (the declaration it belonged to). */
+typedef bool (*resume_fn)(TokKind k, bool in_class);
+
+static void synchronize(Parser *p, resume_fn resumes_at, bool in_class, bool declarations)
 {
     int depth = 0;
     while (!check(p, TK_EOF)) {
@@ -475,17 +479,33 @@ static void sync_statement(Parser *p)
                 advance(p);
                 break;
             }
-            if (k == TK_RBRACE) break;
-            if (k == TK_IF || k == TK_WHILE || k == TK_FOR || k == TK_RETURN || k == TK_BREAK ||
-                k == TK_CONTINUE || k == TK_METHOD || k == TK_CLASS || k == TK_BEHAVIOR)
-                break;
+            if (resumes_at(k, in_class)) break;
         }
-        if (k == TK_LPAREN || k == TK_LBRACKET || k == TK_LBRACE) depth++;
-        if ((k == TK_RPAREN || k == TK_RBRACKET || k == TK_RBRACE) && depth > 0) depth--;
+        bool opens = k == TK_LBRACE || (!declarations && (k == TK_LPAREN || k == TK_LBRACKET));
+        bool closes = k == TK_RBRACE || (!declarations && (k == TK_RPAREN || k == TK_RBRACKET));
+        if (opens) {
+            depth++;
+        } else if (closes && depth > 0) {
+            depth--;
+            if (declarations && depth == 0) {
+                advance(p);
+                break;
+            }
+        }
         advance(p);
     }
     p->panic = false;
 }
+
+/* Before a '}' or a keyword that starts a statement. */
+static bool starts_statement(TokKind k, bool in_class)
+{
+    (void)in_class;
+    return k == TK_RBRACE || k == TK_IF || k == TK_WHILE || k == TK_FOR || k == TK_RETURN || k == TK_BREAK ||
+           k == TK_CONTINUE || k == TK_METHOD || k == TK_CLASS || k == TK_BEHAVIOR;
+}
+
+static void sync_statement(Parser *p) { synchronize(p, starts_statement, false, false); }
 
 static Node *var_decl(Parser *p)
 {
@@ -683,31 +703,13 @@ static Node *function_rest(Parser *p, Token *name, bool is_method)
     return f;
 }
 
-static void sync_declaration(Parser *p, bool in_class)
+/* Before a class or behavior, and inside one before a member or its closing '}'. */
+static bool starts_declaration(TokKind k, bool in_class)
 {
-    int depth = 0;
-    while (!check(p, TK_EOF)) {
-        TokKind k = peek(p)->kind;
-        if (depth == 0) {
-            if (k == TK_SEMI) {
-                advance(p);
-                break;
-            }
-            if (k == TK_CLASS || k == TK_BEHAVIOR || (in_class && (k == TK_METHOD || is_type_keyword(k))) ||
-                (in_class && k == TK_RBRACE))
-                break;
-        }
-        if (k == TK_LBRACE) depth++;
-        if (k == TK_RBRACE && depth > 0) {
-            depth--;
-            advance(p);
-            if (depth == 0) break;
-            continue;
-        }
-        advance(p);
-    }
-    p->panic = false;
+    return k == TK_CLASS || k == TK_BEHAVIOR || (in_class && (k == TK_METHOD || is_type_keyword(k) || k == TK_RBRACE));
 }
+
+static void sync_declaration(Parser *p, bool in_class) { synchronize(p, starts_declaration, in_class, true); }
 
 static Node *class_decl(Parser *p)
 {
