@@ -1,9 +1,11 @@
-/* Teledyne RDI PD0 ensembles: framing and decoding, as pure functions.
+/* Teledyne RDI PD0 ensembles: framing, decoding and encoding, as pure functions.
  *
- * Bytes in, records and a count of bytes consumed out; no I/O, no globals.
- * Framing (pd0_frame_find: find the 7F 7F header, check the length, the
- * data-type offsets and the checksum) is apart from decoding (pd0_decode: the
+ * Bytes in, records and a count of bytes consumed out (and the reverse); no I/O,
+ * no globals. Framing (pd0_frame_find: find the 7F 7F header, check the length,
+ * the data-type offsets and the checksum) is apart from decoding (pd0_decode: the
  * fixed leader, variable leader and bottom track of one framed ensemble).
+ * Encoding (pd0_encode) writes the ensemble a Workhorse emits in bottom-track
+ * mode; the simulator's DVL uses it, and the tests round-trip through both.
  * The byte layout is described in docs/protocols/pd0.md.
  */
 #ifndef AUV_PD0_H
@@ -95,6 +97,35 @@ int pd0_decode(const uint8_t *ens, size_t len, pd0_ensemble *out);
 bool pd0_bottom_lock(const pd0_ensemble *e);
 
 const char *pd0_coord_name(int coord); /* "beam", "instrument", "ship", "earth" or "unknown" */
+
+/* The encoder's ensemble: header and three data types (fixed leader, variable
+ * leader, bottom track) and the checksum. */
+enum { PD0_ENCODED_BYTES = 6 + 3 * 2 + 59 + 65 + 81 + 2 };
+
+/* What pd0_encode writes into one ensemble. */
+typedef struct {
+    uint32_t ensemble;        /* ensemble number, 24 bits: the MSB byte goes into the variable leader */
+    int coord;                /* enum pd0_coord of the bottom-track velocities */
+    bool looking_up;          /* transducer orientation flag in the system configuration */
+    int beam_angle_deg;       /* 15, 20 or 30 */
+    double heading_deg;       /* compass, [0, 360) */
+    double pitch_deg, roll_deg;
+    double temperature_c;
+    double salinity_ppt;
+    double sound_speed;       /* m/s */
+    double transducer_depth;  /* metres */
+    /* RTC of the ensemble */
+    int year, month, day, hour, minute, second, hundredths;
+    bool has_bottom_track;
+    double bt_velocity[4];    /* m/s in the frame of coord (beam 4: error velocity outside beam coordinates) */
+    bool bt_valid[4];         /* false: written as RDI's "no data" (-32768) */
+    double bt_range[4];       /* metres along the vertical, 0 where the beam found no bottom */
+} pd0_encode_input;
+
+/* Writes one ensemble into out (at least PD0_ENCODED_BYTES). Returns the number
+ * of bytes written, 0 when cap is too small. Values outside a field's range are
+ * clamped to it. */
+size_t pd0_encode(const pd0_encode_input *e, uint8_t *out, size_t cap);
 
 #ifdef __cplusplus
 }

@@ -7,15 +7,15 @@
 #include <time.h>
 
 #include "log/log.h"
-#include "pd0_encode.h"
+#include "pd0/pd0.h"
 #include "settings.h"
 
 static int parse_coord(const char *s)
 {
-    if (!strcmp(s, "beam")) return SIM_PD0_COORD_BEAM;
-    if (!strcmp(s, "instrument")) return SIM_PD0_COORD_INSTRUMENT;
-    if (!strcmp(s, "ship")) return SIM_PD0_COORD_SHIP;
-    if (!strcmp(s, "earth")) return SIM_PD0_COORD_EARTH;
+    if (!strcmp(s, "beam")) return PD0_COORD_BEAM;
+    if (!strcmp(s, "instrument")) return PD0_COORD_INSTRUMENT;
+    if (!strcmp(s, "ship")) return PD0_COORD_SHIP;
+    if (!strcmp(s, "earth")) return PD0_COORD_EARTH;
     return -1;
 }
 
@@ -27,7 +27,7 @@ int sim_dvl_init(sim_dvl *d, const auv_config *cfg, uint32_t seed, char *err, si
     d->period = 1.0 / sim_real_in(&s, "sim.dvl_rate", 8.0, 0.1, 100);
     const char *coord = sim_string(&s, "sim.dvl_coord", "instrument");
     d->coord = parse_coord(coord);
-    if (d->coord < 0 || d->coord == SIM_PD0_COORD_BEAM)
+    if (d->coord < 0 || d->coord == PD0_COORD_BEAM)
         sim_settings_fail(&s, "sim.dvl_coord is \"%s\", expected \"instrument\", \"ship\" or \"earth\"", coord);
     d->beam_angle_deg = (int)sim_real(&s, "sim.dvl_beam_angle", 20);
     if (d->beam_angle_deg != 15 && d->beam_angle_deg != 20 && d->beam_angle_deg != 30)
@@ -108,7 +108,7 @@ void sim_dvl_measure(const sim_dvl *d, const sim_world *w, int coord, double vel
     }
     /* Earth: east and north, north at zero_heading. Instrument and ship (heading
      * alignment 0, no tilt): starboard and forward of the instrument. Z up. */
-    double fwd = coord == SIM_PD0_COORD_EARTH ? d->zero_heading : yaw;
+    double fwd = coord == PD0_COORD_EARTH ? d->zero_heading : yaw;
     double c = cos(fwd), s = sin(fwd);
     velocity[0] = s * b[0] - c * b[1];
     velocity[1] = c * b[0] + s * b[1];
@@ -122,7 +122,7 @@ void sim_dvl_update(sim_dvl *d, const sim_world *w, int64_t utime)
     if (d->next_time < w->time) d->next_time = w->time + d->period; /* after a stall: no burst */
     if (!d->pinging) return;
 
-    sim_pd0_ensemble e;
+    pd0_encode_input e;
     memset(&e, 0, sizeof e);
     e.ensemble = ++d->ensemble & 0xffffff;
     e.coord = d->coord;
@@ -172,8 +172,8 @@ void sim_dvl_update(sim_dvl *d, const sim_world *w, int64_t utime)
                                e.bt_range[3]};
     const uint8_t *m = (const uint8_t *)measured;
     for (size_t i = 0; i < sizeof measured; i++) d->digest = (d->digest ^ m[i]) * 0x100000001b3ull;
-    uint8_t buf[SIM_PD0_ENSEMBLE_BYTES];
-    size_t n = sim_pd0_encode(&e, buf, sizeof buf);
+    uint8_t buf[PD0_ENCODED_BYTES];
+    size_t n = pd0_encode(&e, buf, sizeof buf);
     sim_pty_write(&d->pty, buf, n);
     d->sent++;
 }

@@ -22,7 +22,7 @@ typedef struct {
     double period;             /* s between ensembles */
     double next_time;          /* simulated time of the next ensemble */
     uint32_t ensemble;
-    int coord;                 /* SIM_PD0_COORD_ */
+    int coord;                 /* PD0_COORD_ */
     int beam_angle_deg;
     /* mounting, from the dvl section */
     double zero_heading, angle_to_forward, offset[3];

@@ -1,4 +1,6 @@
-/* PD0 framing and decoding against synthetic ensembles whose every field is known. */
+/* PD0 framing and decoding against synthetic ensembles whose every field is known,
+ * and the encoder against the decoder (what one writes, the other reads back). */
+#include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -393,6 +395,104 @@ static void test_decode_rejects_bad_structure(void **state)
     assert_int_equal(pd0_decode(copy, n, &e), PD0_DECODE_NO_FIXED);
 }
 
+/* The values the simulator's DVL gives the encoder, as a Workhorse would hold them. */
+static pd0_encode_input encode_input(void)
+{
+    pd0_encode_input in = {
+        .ensemble = 0x02abcd, .coord = PD0_COORD_SHIP, .looking_up = false, .beam_angle_deg = 20,
+        .heading_deg = 123.45, .pitch_deg = -2.5, .roll_deg = 1.75, .temperature_c = 18.25,
+        .salinity_ppt = 0, .sound_speed = 1482, .transducer_depth = 1.5,
+        .year = 2026, .month = 12, .day = 17, .hour = 3, .minute = 4, .second = 5, .hundredths = 67,
+        .has_bottom_track = true, .bt_velocity = {0.512, -0.034, 0.002, -0.001},
+        .bt_valid = {true, true, true, true}, .bt_range = {3.08, 3.1, 3.12, 3.04},
+    };
+    return in;
+}
+
+static void encode_decode(const pd0_encode_input *in, pd0_ensemble *out)
+{
+    uint8_t buf[PD0_ENCODED_BYTES];
+    size_t n = pd0_encode(in, buf, sizeof buf);
+    assert_true(n > 0 && n <= sizeof buf);
+    auv_frame f = pd0_frame_find(buf, n);
+    assert_int_equal(f.status, AUV_FRAME_OK);
+    assert_int_equal(f.start, 0);
+    assert_int_equal(f.length, n);
+    assert_int_equal(pd0_decode(buf, n, out), PD0_DECODE_OK);
+}
+
+static void test_encode_decode_round_trip(void **state)
+{
+    (void)state;
+    pd0_encode_input in = encode_input();
+    pd0_ensemble e;
+    encode_decode(&in, &e);
+    assert_int_equal(e.n_beams, 4);
+    assert_int_equal(e.coord, PD0_COORD_SHIP);
+    assert_false(e.looking_up);
+    assert_true(e.convex);
+    assert_true(e.three_beam_allowed);
+    assert_true(fabs(e.beam_angle_deg - 20.0) < 1e-9);
+    assert_true(e.has_variable_leader);
+    assert_int_equal(e.ensemble, 0x02abcd);
+    assert_true(e.has_attitude);
+    assert_true(fabs(e.heading_deg - 123.45) < 0.006);
+    assert_true(fabs(e.pitch_deg + 2.5) < 0.006);
+    assert_true(fabs(e.roll_deg - 1.75) < 0.006);
+    assert_true(e.has_temperature);
+    assert_true(fabs(e.temperature_c - 18.25) < 0.006);
+    assert_true(e.has_rtc);
+    /* 2026-12-17 03:04:05.67 UTC */
+    assert_int_equal(e.rtc_utime, INT64_C(1797476645670000));
+    assert_true(e.has_bottom_track);
+    assert_int_equal(e.n_data_types, 3);
+    assert_int_equal(e.n_skipped, 0);
+    for (int i = 0; i < 4; i++) {
+        assert_true(e.bt_valid[i]);
+        assert_true(fabs(e.bt_velocity_mps[i] - in.bt_velocity[i]) < 0.0006);
+        assert_true(fabs(e.bt_range_m[i] - in.bt_range[i]) < 0.006);
+    }
+    assert_true(pd0_bottom_lock(&e));
+}
+
+static void test_encode_frames_no_data_and_clamps(void **state)
+{
+    (void)state;
+    for (int coord = PD0_COORD_BEAM; coord <= PD0_COORD_EARTH; coord++) {
+        pd0_encode_input in = encode_input();
+        in.coord = coord;
+        in.looking_up = coord == PD0_COORD_EARTH;
+        pd0_ensemble e;
+        encode_decode(&in, &e);
+        assert_int_equal(e.coord, coord);
+        assert_int_equal(e.looking_up, coord == PD0_COORD_EARTH);
+    }
+    /* A beam without bottom, a NaN velocity, a heading past 360, a range beyond 24 bits. */
+    pd0_encode_input in = encode_input();
+    in.bt_valid[1] = false;
+    in.bt_velocity[2] = NAN;
+    in.heading_deg = 370.5;
+    in.bt_range[3] = 1e9;
+    pd0_ensemble e;
+    encode_decode(&in, &e);
+    assert_false(e.bt_valid[1]);
+    assert_false(e.bt_valid[2]);
+    assert_true(e.bt_valid[0] && e.bt_valid[3]);
+    assert_true(fabs(e.heading_deg - 10.5) < 0.006);
+    assert_true(fabs(e.bt_range_m[3] - 0xffffff * 0.01) < 1e-6);
+    /* Without bottom track: two data types, and the decoder says so. */
+    in = encode_input();
+    in.has_bottom_track = false;
+    encode_decode(&in, &e);
+    assert_int_equal(e.n_data_types, 2);
+    assert_false(e.has_bottom_track);
+    assert_false(pd0_bottom_lock(&e));
+    /* Too small a buffer for the whole ensemble: nothing written. */
+    uint8_t small[PD0_ENCODED_BYTES - 1];
+    in.has_bottom_track = true;
+    assert_int_equal(pd0_encode(&in, small, sizeof small), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -407,6 +507,8 @@ int main(void)
         cmocka_unit_test(test_no_data_and_three_beam),
         cmocka_unit_test(test_missing_bottom_track),
         cmocka_unit_test(test_decode_rejects_bad_structure),
+        cmocka_unit_test(test_encode_decode_round_trip),
+        cmocka_unit_test(test_encode_frames_no_data_and_clamps),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,4 +1,7 @@
-#include "pd0_encode.h"
+/* PD0 encoding: the ensemble a Workhorse emits in bottom-track mode (header, fixed
+ * leader, variable leader, bottom track), the device side the simulator plays. Field
+ * values not carried in pd0_encode_input are those of a 600 kHz Workhorse. */
+#include "pd0/pd0.h"
 
 #include <math.h>
 #include <string.h>
@@ -27,7 +30,7 @@ static long scaled(double x, double scale, long lo, long hi, long fallback)
     return (long)v;
 }
 
-static void fixed_leader(const sim_pd0_ensemble *e, uint8_t *p)
+static void fixed_leader(const pd0_encode_input *e, uint8_t *p)
 {
     memset(p, 0, FIXED_BYTES);
     put_u16(p + 0, 0x0000);
@@ -67,7 +70,7 @@ static void fixed_leader(const sim_pd0_ensemble *e, uint8_t *p)
     p[58] = (uint8_t)e->beam_angle_deg;
 }
 
-static void variable_leader(const sim_pd0_ensemble *e, uint8_t *p)
+static void variable_leader(const pd0_encode_input *e, uint8_t *p)
 {
     memset(p, 0, VARIABLE_BYTES);
     put_u16(p + 0, 0x0080);
@@ -103,7 +106,7 @@ static void variable_leader(const sim_pd0_ensemble *e, uint8_t *p)
     p[64] = (uint8_t)e->hundredths;
 }
 
-static void bottom_track(const sim_pd0_ensemble *e, uint8_t *p)
+static void bottom_track(const pd0_encode_input *e, uint8_t *p)
 {
     memset(p, 0, BT_BYTES);
     put_u16(p + 0, 0x0600);
@@ -134,7 +137,7 @@ static void bottom_track(const sim_pd0_ensemble *e, uint8_t *p)
     p[76] = 1;                  /* gain: high */
 }
 
-size_t sim_pd0_encode(const sim_pd0_ensemble *e, uint8_t *out, size_t cap)
+size_t pd0_encode(const pd0_encode_input *e, uint8_t *out, size_t cap)
 {
     size_t n_types = e->has_bottom_track ? N_TYPES : N_TYPES - 1;
     size_t header = 6 + 2 * n_types;
@@ -157,8 +160,6 @@ size_t sim_pd0_encode(const sim_pd0_ensemble *e, uint8_t *out, size_t cap)
         bottom_track(e, out + off);
         off += BT_BYTES;
     }
-    unsigned sum = 0;
-    for (size_t i = 0; i < total; i++) sum += out[i];
-    put_u16(out + total, sum & 0xffff);
+    put_u16(out + total, pd0_checksum(out, total));
     return total + 2;
 }
