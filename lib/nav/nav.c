@@ -79,88 +79,25 @@ double nav_heading(const nav_config *cfg, double compass_deg)
     return nav_wrap(cfg->zero_heading - cfg->angle_to_forward - compass_deg * DEG);
 }
 
-/* Beam velocities to instrument X, Y, Z (RDI's transformation for a 4-beam Janus head). */
-static bool beam_to_instrument(const pd0_ensemble *e, double xyz[3])
-{
-    double b[4];
-    int missing = -1, n_valid = 0;
-    for (int i = 0; i < 4; i++) {
-        b[i] = e->bt_velocity_mps[i];
-        if (e->bt_valid[i])
-            n_valid++;
-        else
-            missing = i;
-    }
-    if (n_valid < 3 || !(e->beam_angle_deg > 0.0))
-        return false;
-    /* The 3-beam solution: the error velocity (b1 + b2 - b3 - b4) taken as zero. */
-    if (n_valid == 3) {
-        switch (missing) {
-        case 0: b[0] = b[2] + b[3] - b[1]; break;
-        case 1: b[1] = b[2] + b[3] - b[0]; break;
-        case 2: b[2] = b[0] + b[1] - b[3]; break;
-        default: b[3] = b[0] + b[1] - b[2]; break;
-        }
-    }
-    double theta = e->beam_angle_deg * DEG;
-    double c = e->convex ? 1.0 : -1.0;
-    double a = 1.0 / (2.0 * sin(theta));
-    double bb = 1.0 / (4.0 * cos(theta));
-    xyz[0] = c * a * (b[0] - b[1]);
-    xyz[1] = c * a * (b[3] - b[2]);
-    xyz[2] = bb * (b[0] + b[1] + b[2] + b[3]);
-    return true;
-}
-
-bool nav_dvl_velocity(const pd0_ensemble *e, double v[3])
-{
-    if (!pd0_bottom_lock(e))
-        return false;
-    double s[3]; /* the bottom's velocity: starboard, forward, up (or east, north, up) */
-    if (e->coord == PD0_COORD_BEAM) {
-        if (!beam_to_instrument(e, s))
-            return false;
-    } else {
-        s[0] = e->bt_velocity_mps[0];
-        s[1] = e->bt_velocity_mps[1];
-        s[2] = e->bt_velocity_mps[2];
-    }
-    if (e->coord == PD0_COORD_EARTH) {
-        if (!e->has_attitude)
-            return false;
-        /* East, north into the DVL's forward and left by its compass heading. */
-        double h = e->heading_deg * DEG;
-        double fwd = s[0] * sin(h) + s[1] * cos(h);
-        double left = -s[0] * cos(h) + s[1] * sin(h);
-        v[0] = -fwd;
-        v[1] = -left;
-        v[2] = -s[2];
-        return true;
-    }
-    v[0] = -s[1];      /* forward */
-    v[1] = s[0];       /* left = -starboard, negated once more for the vehicle's motion */
-    v[2] = -s[2];
-    return true;
-}
-
-bool nav_update(nav_state *n, const pd0_ensemble *e, int64_t utime)
+bool nav_update(nav_state *n, const nav_sample *sample)
 {
     const nav_config *c = &n->cfg;
-    if (e->has_attitude) {
-        n->heading = nav_heading(c, e->heading_deg);
+    int64_t utime = sample->utime;
+    if (sample->heading_valid) {
+        n->heading = nav_heading(c, sample->heading_deg);
         n->heading_valid = true;
         n->yaw_rate = nav_rate_update_angle(&n->yaw, n->heading, utime);
     } else {
         n->heading_valid = false;
     }
-    double v[3];
     /* With a lever arm the velocity needs the yaw rate, which takes two headings:
      * until then it would be off by w x r, so it is not given. */
     const double *arm = c->offset_from_center;
     bool rate_known = n->yaw.have_rate || (arm[0] == 0.0 && arm[1] == 0.0);
-    bool lock = n->heading_valid && rate_known && nav_dvl_velocity(e, v);
+    bool lock = n->heading_valid && rate_known && sample->velocity_valid;
     if (lock) {
-        memcpy(n->velocity_dvl, v, sizeof v);
+        const double *v = sample->velocity;
+        memcpy(n->velocity_dvl, v, sizeof n->velocity_dvl);
         /* The DVL's frame into the vehicle's: turned by the mounting angle. */
         double ca = cos(c->angle_to_forward), sa = sin(c->angle_to_forward);
         double vv[3] = {ca * v[0] - sa * v[1], sa * v[0] + ca * v[1], v[2]};

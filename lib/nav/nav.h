@@ -1,6 +1,8 @@
-/* Dead reckoning from the DVL: heading bias and mounting angle, the lever arm
+/* Dead reckoning from a DVL: heading bias and mounting angle, the lever arm
  * with the rotation correction, integration into position; and the filtered
  * rate every sensor process uses (depth rate, yaw rate, altitude rate).
+ * Nav knows no DVL protocol: the process turns its instrument's records into
+ * nav_samples (procs/dvl: PD0 ensembles, by lib/pd0).
  *
  * Frames: the DVL frame is the instrument's own (x along its forward axis,
  * beam 3 for an RDI; y left; z up); the vehicle frame is x forward, y left,
@@ -17,8 +19,6 @@
 
 #include <stdbool.h>
 #include <stdint.h>
-
-#include "pd0/pd0.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -79,17 +79,19 @@ void nav_init(nav_state *n, const nav_config *cfg);
 /* The vehicle's world heading from the DVL's compass heading (degrees). */
 double nav_heading(const nav_config *cfg, double compass_deg);
 
-/* The DVL's velocity over ground in its own frame from a bottom-track solution
- * (the negative of the bottom's velocity relative to the instrument).
- * Beam coordinates use the beam angle and pattern of the fixed leader, with a
- * 3-beam solution when one beam is missing; instrument coordinates are taken
- * as ship coordinates (heading alignment 0). Returns false without lock. */
-bool nav_dvl_velocity(const pd0_ensemble *e, double v_dvl[3]);
+/* One sample of a DVL, whatever its protocol: what dead reckoning needs. */
+typedef struct {
+    int64_t utime;       /* when it was measured, on the sample's own clock */
+    bool heading_valid;  /* the instrument's compass gave a heading */
+    double heading_deg;  /* that compass heading (degrees, clockwise) of the DVL's forward axis */
+    bool velocity_valid; /* bottom lock: velocity holds a solution */
+    double velocity[3];  /* the DVL's velocity over ground in the DVL frame, m/s */
+} nav_sample;
 
-/* One ensemble at time utime: updates heading, yaw rate, the velocities and
- * (with bottom lock) the position. Returns n->velocity_valid. With a lever
- * arm, the first ensemble gives no velocity: the yaw rate needs two. */
-bool nav_update(nav_state *n, const pd0_ensemble *e, int64_t utime);
+/* One sample: updates heading, yaw rate, the velocities and (with bottom lock)
+ * the position. Returns n->velocity_valid. With a lever arm, the first sample
+ * gives no velocity: the yaw rate needs two. */
+bool nav_update(nav_state *n, const nav_sample *s);
 
 /* Time passing without samples: clears velocity_valid and position_valid when due. */
 void nav_age(nav_state *n, int64_t now_utime);

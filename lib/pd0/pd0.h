@@ -98,6 +98,14 @@ bool pd0_bottom_lock(const pd0_ensemble *e);
 
 const char *pd0_coord_name(int coord); /* "beam", "instrument", "ship", "earth" or "unknown" */
 
+/* The DVL's velocity over ground in its own frame (x forward, beam 3 for an RDI;
+ * y left; z up) from the bottom-track solution: the negative of the bottom's
+ * velocity relative to the instrument. Beam coordinates use the beam angle and
+ * pattern of the fixed leader, with a 3-beam solution when one beam is missing;
+ * instrument coordinates are taken as ship coordinates (heading alignment 0);
+ * earth coordinates are turned back by the compass heading. False without lock. */
+bool pd0_velocity_over_ground(const pd0_ensemble *e, double v_dvl[3]);
+
 /* The encoder's ensemble: header and three data types (fixed leader, variable
  * leader, bottom track) and the checksum. */
 enum { PD0_ENCODED_BYTES = 6 + 3 * 2 + 59 + 65 + 81 + 2 };

@@ -275,7 +275,7 @@ static bool frame_next(serial_reader *r)
             memcpy(r->held, rec, len);
             r->held_len = len;
             r->have_held = true;
-            r->held_time = r->spec.record_time ? r->spec.record_time(r->spec.user, rec, len) : -1;
+            r->held_time = r->spec.record_time ? r->spec.record_time(r->spec.user, r->held, len) : -1;
             return true;
         }
         if (st != AUV_FRAME_NEED_MORE) {

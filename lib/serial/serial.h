@@ -52,7 +52,10 @@ typedef struct {
     void (*on_record)(void *user, int status, const uint8_t *rec, size_t len);
     /* After each successful open (e.g. to send a start command); may be NULL. */
     void (*on_open)(void *user, serial_reader *r);
-    /* The time a record was made (utime), for paced replay; NULL or -1: unknown. */
+    /* The time a record was made (utime), for paced replay; NULL or -1: unknown.
+     * Called once per record of a replay, before on_record gets the same bytes at
+     * the same address, with no other record in between: what it decoded may be
+     * kept for that on_record (each record decoded once). */
     int64_t (*record_time)(void *user, const uint8_t *rec, size_t len);
     void *user;
     int default_baud;

@@ -124,13 +124,34 @@ static void publish_state(dvl_proc *d, int64_t now)
     ++*d->c_state;
 }
 
+/* What dead reckoning takes from an ensemble: its compass heading and the DVL's
+ * velocity over ground. */
+static nav_sample nav_sample_of(const pd0_ensemble *e, int64_t utime)
+{
+    nav_sample s = {.utime = utime, .heading_valid = e->has_attitude, .heading_deg = e->heading_deg};
+    s.velocity_valid = pd0_velocity_over_ground(e, s.velocity);
+    return s;
+}
+
+/* Each record is decoded once: a replayed one by record_time, which the reader
+ * calls just before handing the same bytes to on_record (serial.h). */
+static int decode(dvl_proc *d, const uint8_t *rec, size_t len, pd0_ensemble *e)
+{
+    if (d->decoded_rec == rec && d->decoded_len == len) {
+        d->decoded_rec = NULL;
+        *e = d->decoded;
+        return d->decoded_status;
+    }
+    return pd0_decode(rec, len, e);
+}
+
 static void on_record(void *user, int status, const uint8_t *rec, size_t len)
 {
     dvl_proc *d = user;
     if (status != AUV_FRAME_OK)
         return; /* counted and logged by the reader */
     pd0_ensemble e;
-    int rc = pd0_decode(rec, len, &e);
+    int rc = decode(d, rec, len, &e);
     if (rc != PD0_DECODE_OK) {
         char what[96];
         snprintf(what, sizeof what, "an ensemble with a valid checksum cannot be decoded (%d)", rc);
@@ -157,7 +178,8 @@ static void on_record(void *user, int status, const uint8_t *rec, size_t len)
     /* A clock that goes back or jumps (another recording, an RTC reset) only
      * restarts the integration: nav_update integrates no gap <= 0 or > max_gap. */
     d->nav_offset = sample_time - now;
-    nav_update(&d->nav, &e, sample_time);
+    nav_sample sample = nav_sample_of(&e, sample_time);
+    nav_update(&d->nav, &sample);
     d->dvl_altitude = d->nav.velocity_valid ? mean_range(&e) : 0.0;
     d->last = e;
     d->last_utime = now;
@@ -169,11 +191,13 @@ static void on_record(void *user, int status, const uint8_t *rec, size_t len)
 
 static int64_t record_time(void *user, const uint8_t *rec, size_t len)
 {
-    (void)user;
-    pd0_ensemble e;
-    if (pd0_decode(rec, len, &e) != PD0_DECODE_OK || !e.has_rtc)
+    dvl_proc *d = user;
+    d->decoded_status = pd0_decode(rec, len, &d->decoded);
+    d->decoded_rec = rec;
+    d->decoded_len = len;
+    if (d->decoded_status != PD0_DECODE_OK || !d->decoded.has_rtc)
         return -1;
-    return e.rtc_utime;
+    return d->decoded.rtc_utime;
 }
 
 static void on_open(void *user, serial_reader *r)

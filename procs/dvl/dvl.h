@@ -10,6 +10,7 @@
 #include "auv_depth_t.h"
 #include "clock/clock.h"
 #include "nav/nav.h"
+#include "pd0/pd0.h"
 #include "proc/proc.h"
 
 #include <auv_tick_t.h>
@@ -26,6 +27,11 @@ typedef struct {
     bool have_ensemble;
     pd0_ensemble last;
     int64_t last_utime;
+    /* The record record_time decoded for pacing a replay, kept for its on_record. */
+    const uint8_t *decoded_rec;
+    size_t decoded_len;
+    pd0_ensemble decoded;
+    int decoded_status;
     /* Dead reckoning runs on the samples' own time: the instrument's clock when a
      * recording is replayed (fast or paced); live, the instrument's clock carried
      * onto ours (ensembles read in one batch keep their spacing, or the yaw rate,

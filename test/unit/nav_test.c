@@ -1,4 +1,5 @@
-/* Dead reckoning against synthetic tracks whose answer is known in closed form. */
+/* Dead reckoning against synthetic tracks whose answer is known in closed form, fed
+ * PD0 ensembles through pd0_velocity_over_ground the way procs/dvl feeds it. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -9,10 +10,19 @@
 #include <cmocka.h>
 
 #include "nav/nav.h"
+#include "pd0/pd0.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
+
+/* One ensemble as procs/dvl gives it to dead reckoning. */
+static bool update(nav_state *n, const pd0_ensemble *e, int64_t utime)
+{
+    nav_sample s = {.utime = utime, .heading_valid = e->has_attitude, .heading_deg = e->heading_deg};
+    s.velocity_valid = pd0_velocity_over_ground(e, s.velocity);
+    return nav_update(n, &s);
+}
 
 /* The example configuration's DVL section. */
 static nav_config example_config(void)
@@ -97,7 +107,7 @@ static void run_circle(int coord)
         double v[2] = {speed, 0};
         pd0_ensemble e = dvl_sees(&c, psi, v, omega, coord);
         /* The first ensemble has no yaw rate yet, so no lever-arm correction: no velocity. */
-        assert_true(nav_update(&n, &e, (int64_t)llround(t * 1e6)) == (k > 0));
+        assert_true(update(&n, &e, (int64_t)llround(t * 1e6)) == (k > 0));
         double x = cx + radius * cos(psi - M_PI / 2), y = cy + radius * sin(psi - M_PI / 2);
         double err = k > 0 ? hypot(n.position[0] - x, n.position[1] - y) : 0.0;
         if (err > max_err)
@@ -140,10 +150,10 @@ static void test_lever_arm_matters(void **state)
         double t = k * 0.125;
         double v[2] = {0, 0};
         pd0_ensemble e = dvl_sees(&c, omega * t, v, omega, PD0_COORD_SHIP);
-        nav_update(&n, &e, (int64_t)llround(t * 1e6));
+        update(&n, &e, (int64_t)llround(t * 1e6));
         pd0_ensemble raw = e;
         double vd[3];
-        assert_true(nav_dvl_velocity(&raw, vd));
+        assert_true(pd0_velocity_over_ground(&raw, vd));
         if (k > 2) /* the DVL itself moves at |w| |r| = 0.125 m/s */
             assert_true(fabs(hypot(vd[0], vd[1]) - omega * 0.25) < 0.003);
     }
@@ -180,7 +190,7 @@ static void test_beam_frame_straight_line(void **state)
                 e.bt_velocity_mps[i] = beams[i];
                 e.bt_valid[i] = i != missing;
             }
-            assert_true(nav_update(&n, &e, k * 125000));
+            assert_true(update(&n, &e, k * 125000));
         }
         /* 10 s: 5 m forward (world +x at heading 0), 1 m left (+y). */
         assert_true(fabs(n.position[0] - 5.0) < 1e-6);
@@ -197,7 +207,7 @@ static void test_lock_loss(void **state)
     double v[2] = {1.0, 0};
     for (int k = 0; k <= 8; k++) {
         pd0_ensemble e = dvl_sees(&c, 0.0, v, 0.0, PD0_COORD_SHIP);
-        nav_update(&n, &e, k * 125000);
+        update(&n, &e, k * 125000);
     }
     assert_true(fabs(n.position[0] - 1.875) < 0.01); /* 7/8 s at 1 m/s from x = 1: the first ensemble gives no velocity */
     /* Bottom lost: no velocity, the position holds, and expires after lock_timeout. */
@@ -205,19 +215,19 @@ static void test_lock_loss(void **state)
     lost.bt_valid[0] = false;
     double held = n.position[0];
     for (int k = 9; k <= 40; k++) {
-        assert_false(nav_update(&n, &lost, k * 125000));
+        assert_false(update(&n, &lost, k * 125000));
         assert_false(n.velocity_valid);
         assert_true(n.position[0] == held);
     }
     assert_false(n.position_valid); /* 4 s without lock > 2 s */
     lost.has_bottom_track = false;
-    assert_false(nav_update(&n, &lost, 41 * 125000));
+    assert_false(update(&n, &lost, 41 * 125000));
     /* Lock again: position valid, integration restarts without the gap's guess. */
     pd0_ensemble e = dvl_sees(&c, 0.0, v, 0.0, PD0_COORD_SHIP);
-    assert_true(nav_update(&n, &e, 42 * 125000));
+    assert_true(update(&n, &e, 42 * 125000));
     assert_true(n.position_valid);
     assert_true(n.position[0] == held);
-    nav_update(&n, &e, 43 * 125000);
+    update(&n, &e, 43 * 125000);
     assert_true(fabs(n.position[0] - held - 0.125) < 0.002);
     /* No samples at all: ageing clears both. */
     nav_age(&n, 43 * 125000 + 5000000);
@@ -237,19 +247,19 @@ static void test_short_dropouts_keep_the_distance(void **state)
     pd0_ensemble locked = dvl_sees(&c, 0.0, v, 0.0, PD0_COORD_SHIP);
     pd0_ensemble unlocked = locked;
     unlocked.bt_valid[0] = unlocked.bt_valid[1] = false;
-    nav_update(&n, &locked, -250000); /* two headings give the yaw rate the lever arm needs */
-    nav_update(&n, &locked, -125000);
-    nav_update(&n, &locked, 0);
+    update(&n, &locked, -250000); /* two headings give the yaw rate the lever arm needs */
+    update(&n, &locked, -125000);
+    update(&n, &locked, 0);
     double x0 = n.position[0];
     for (int k = 1; k <= 81; k++) {
         if (k % 7 == 3) continue;                                     /* an ensemble lost on the line */
-        nav_update(&n, k % 5 == 2 ? &unlocked : &locked, k * 125000); /* one without bottom lock */
+        update(&n, k % 5 == 2 ? &unlocked : &locked, k * 125000); /* one without bottom lock */
     }
     /* 81/8 s at 0.5 m/s, whatever was lost on the way (the DVL's mm/s rounding aside) */
     double moved = n.position[0] - x0;
     assert_true(fabs(moved - 81 * 0.125 * 0.5) < 0.015);
     /* A gap longer than max_gap is not guessed across. */
-    nav_update(&n, &locked, 81 * 125000 + 3000000);
+    update(&n, &locked, 81 * 125000 + 3000000);
     assert_true(n.position[0] - x0 == moved);
 }
 
