@@ -70,14 +70,16 @@ typedef struct mission {
     auv_native_type *robot_type, *image_type, *ping_type, *bin_type, *compiled_type;
 } mission;
 
+/* events.c: what the mission and the built-ins both use */
+void events_emit(mission *m, const char *kind, const char *behavior, const char *text, int status);
+/* Seconds since main() ran, by the events' clock; computed in double, since a
+ * time from a message may be anything. */
+double events_elapsed_s(const mission *m);
+
 /* mission.c */
 int mission_load(mission *m);
 void mission_on_tick(mission *m, const auv_tick_t *tick);
-void mission_emit_event(mission *m, const char *kind, const char *behavior, const char *text, int status);
 void mission_end(mission *m, int status, const char *why);
-/* Seconds since main() ran, by the events' clock; computed in double, since a
- * time from a message may be anything. */
-double mission_elapsed_s(const mission *m);
 
 /* builtins.c: registers now(), leave(), setWaypoint(), cameras, drop(), ... and the native types */
 int vehicle_register(mission *m);

@@ -228,7 +228,7 @@ static int bi_drop(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_va
 static int bi_now(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
 {
     (void)vm; (void)self; (void)argc; (void)argv;
-    *ret = auv_real(mission_elapsed_s(M(ud)));
+    *ret = auv_real(events_elapsed_s(M(ud)));
     return AUV_OK;
 }
 
@@ -474,7 +474,7 @@ static void script_print(void *ud, const char *text, size_t len)
     memcpy(line, text, n);
     line[n] = 0;
     auv_info("print: %s", line);
-    mission_emit_event(m, "print", m->active_name, line, 0);
+    events_emit(m, "print", m->active_name, line, 0);
     free(line);
 }
 

@@ -7,24 +7,10 @@
 #include "clock/clock.h"
 #include "log/log.h"
 
-#include <auv_behavior_event_t.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-void mission_emit_event(mission *m, const char *kind, const char *behavior, const char *text, int status)
-{
-    auv_behavior_event_t e = {
-        .utime = m->event_utime,
-        .sequence = ++m->event_seq,
-        .kind = (char *)kind,
-        .behavior = (char *)(behavior ? behavior : ""),
-        .text = (char *)(text ? text : ""),
-        .status = status,
-    };
-    auv_behavior_event_t_publish(m->out, "BEHAVIOR_EVENT", &e);
-}
 
 /* The runtime error's first line, for the leave reason ("FILE:LINE: runtime error: ..."). */
 static void first_line(const char *s, char *out, size_t len)
@@ -47,7 +33,7 @@ static void call_handler(mission *m, const char *method, int argc, const auv_val
     const char *err = auv_vm_error(m->vm);
     (*m->errors)++;
     auv_error(m->mission_path, "%s.%s: %s", m->active_name, method, err);
-    mission_emit_event(m, "error", m->active_name, err, 0);
+    events_emit(m, "error", m->active_name, err, 0);
     if (!m->leave_requested || !strcmp(m->leave_reason, "done")) {
         char line[200];
         first_line(err, line, sizeof line);
@@ -56,15 +42,10 @@ static void call_handler(mission *m, const char *method, int argc, const auv_val
     }
 }
 
-double mission_elapsed_s(const mission *m)
-{
-    return ((double)m->event_utime - (double)m->start_utime) * 1e-6;
-}
-
 static void robot_and_time(mission *m, auv_value args[2])
 {
     args[0] = vehicle_robot(m);
-    args[1] = auv_real(mission_elapsed_s(m));
+    args[1] = auv_real(events_elapsed_s(m));
 }
 
 void mission_end(mission *m, int status, const char *why)
@@ -80,7 +61,7 @@ void mission_end(mission *m, int status, const char *why)
     vehicle_stop_cameras(m);
     vehicle_idle(m);
     auv_log_event("mission ended: %s (status %d)", why, status);
-    mission_emit_event(m, "mission_end", "", why, status);
+    events_emit(m, "mission_end", "", why, status);
     auv_proc_stop(m->proc, status);
 }
 
@@ -101,7 +82,7 @@ static void enter_next(mission *m)
         m->leave_reason[0] = 0;
         auv_vm_format(m->vm, auv_handle_value(m->active), m->active_name, sizeof m->active_name);
         auv_log_event("enter %s", m->active_name);
-        mission_emit_event(m, "enter", m->active_name, "", 0);
+        events_emit(m, "enter", m->active_name, "", 0);
         auv_value args[2];
         robot_and_time(m, args);
         call_handler(m, "onEnter", 2, args);
@@ -118,7 +99,7 @@ static void leave_active(mission *m)
     robot_and_time(m, args);
     call_handler(m, "onLeave", 2, args);
     auv_log_event("leave %s: %s", m->active_name, reason);
-    mission_emit_event(m, "leave", m->active_name, reason, 0);
+    events_emit(m, "leave", m->active_name, reason, 0);
     vehicle_stop_cameras(m);
     auv_vm_release(m->vm, m->active);
     m->active = NULL;
@@ -187,7 +168,7 @@ static void write_state_log(mission *m)
 {
     const auv_vehicle_state_t *s = &m->robot;
     auv_log_state("t %.3f pos %.3f %.3f %.3f vel %.3f %.3f %.3f alt %.3f altvel %.3f heading %.4f angvel %.4f valid %d%d%d%d",
-                  mission_elapsed_s(m), s->position[0], s->position[1], s->position[2],
+                  events_elapsed_s(m), s->position[0], s->position[1], s->position[2],
                   s->velocity[0], s->velocity[1], s->velocity[2], s->altitude, s->altitude_rate, s->heading,
                   s->angular_velocity, s->position_valid, s->velocity_valid, s->depth_valid, s->altitude_valid);
 }
@@ -203,17 +184,17 @@ void mission_on_tick(mission *m, const auv_tick_t *tick)
         m->started = true;
         m->start_utime = tick->utime;
         auv_log_event("mission %s: main()", m->mission_path);
-        mission_emit_event(m, "mission_start", "", m->mission_path, 0);
+        events_emit(m, "mission_start", "", m->mission_path, 0);
         if (auv_vm_call(m->vm, "main", 0, NULL, NULL) != AUV_OK) {
             (*m->errors)++;
             auv_error(m->mission_path, "main(): %s", auv_vm_error(m->vm));
-            mission_emit_event(m, "error", "main", auv_vm_error(m->vm), 0);
+            events_emit(m, "error", "main", auv_vm_error(m->vm), 0);
         }
         enter_next(m);
     }
     write_state_log(m);
     if (tick->sequence % 10 == 9) vehicle_restate(m);
-    if (m->time_limit_s > 0 && mission_elapsed_s(m) > m->time_limit_s) {
+    if (m->time_limit_s > 0 && events_elapsed_s(m) > m->time_limit_s) {
         char why[64];
         snprintf(why, sizeof why, "time limit of %g s", m->time_limit_s);
         if (m->active) {

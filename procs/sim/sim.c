@@ -23,6 +23,33 @@ static void on_camera_cmd(const lcm_recv_buf_t *rbuf, const char *channel, const
     sim_cameras_command(s->cameras, msg->camera, msg->mode, msg->rate);
 }
 
+/* A fault changed a device: what the simulator around it must do. */
+static void on_fault_changed(void *user, int what)
+{
+    sim_ctx *s = user;
+    char err[512];
+    switch (what) {
+    case SIM_FAULT_DAC_STOPPED: sim_apply_outputs(s); break;
+    case SIM_FAULT_DAC_BACK: sim_watch_dac(s); break;
+    case SIM_FAULT_LINE_BACK:
+        sim_watch_dvl(s);
+        /* The stable link now points at the new pseudo-terminal. */
+        if (sim_devices_write(auv_log_run_dir(), s->devices, s->n_devices, err, sizeof err))
+            auv_error("sim-devices.conf", "%s", err);
+        break;
+    default: break;
+    }
+}
+
+static void on_fault(const lcm_recv_buf_t *rbuf, const char *channel, const auv_sim_fault_t *f, void *user)
+{
+    (void)rbuf, (void)channel;
+    sim_ctx *s = user;
+    /* The world up to now first, so the fault falls between the records already due. */
+    sim_advance(s, auv_clock_now());
+    sim_faults_inject(&s->faults, f, s->world.time);
+}
+
 int sim_setup(sim_ctx *s, auv_proc *p)
 {
     char err[512];
@@ -68,7 +95,11 @@ int sim_setup(sim_ctx *s, auv_proc *p)
     s->frames = auv_proc_counter(p, "frames");
     s->frames_skipped = auv_proc_counter(p, "frames_skipped");
     s->start_utime = auv_clock_now();
-    sim_faults_init(s);
+    s->faults = (sim_faults){.proc = p, .dac = &s->dac, .dvl = &s->dvl,
+                             .lines = {&s->dvl.pty, &s->altimeter.pty, &s->acoustics.pty},
+                             .changed = on_fault_changed, .user = s};
+    sim_faults_init(&s->faults, s->seed);
+    s->fault_sub = auv_sim_fault_t_subscribe(auv_proc_lcm(p), "SIM_FAULT", on_fault, s);
     /* The DAC module's inputs hold a reading before the first client can ask (a
      * client that connects within the first step would otherwise read zeros). */
     sim_dac_sample(&s->dac, &s->world);
@@ -86,7 +117,9 @@ void sim_teardown(sim_ctx *s)
     sim_devices_remove(auv_log_run_dir(), s->devices, s->n_devices);
     if (s->camera_cmd_sub) auv_camera_cmd_t_unsubscribe(auv_proc_lcm(s->proc), s->camera_cmd_sub);
     s->camera_cmd_sub = NULL;
-    sim_faults_free(s);
+    if (s->fault_sub) auv_sim_fault_t_unsubscribe(auv_proc_lcm(s->proc), s->fault_sub);
+    s->fault_sub = NULL;
+    sim_faults_free(&s->faults);
     sim_dvl_free(&s->dvl);
     sim_altimeter_free(&s->altimeter);
     sim_acoustics_free(&s->acoustics);
@@ -208,7 +241,7 @@ void sim_advance(sim_ctx *s, int64_t until_utime)
         s->start_utime += (int64_t)(skip * 1e6);
     }
     while (s->world.time + h <= (double)(until_utime - s->start_utime) * 1e-6 + 1e-9) step(s);
-    sim_faults_update(s);
+    sim_faults_update(&s->faults, s->world.time);
     /* The heartbeat's counters */
     *s->dvl_ensembles = (int64_t)s->dvl.sent;
     *s->altimeter_lines = (int64_t)s->altimeter.sent;

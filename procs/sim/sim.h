@@ -34,6 +34,7 @@ typedef struct sim_ctx {
     sim_device_entry devices[8];
     size_t n_devices;
     sim_faults faults;
+    void *fault_sub;            /* auv_sim_fault_t_subscription_t */
 } sim_ctx;
 
 /* Builds everything from the process's configuration and writes the devices
