@@ -13,7 +13,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -34,8 +34,8 @@ typedef struct {
     double tdoa_s[ACOUSTICS_MAX_PAIRS]; /* arrival at b minus arrival at a, seconds */
 } acoustics_packet;
 
-/* One packet, an auv_frame_fn: sync A5 5A, version, length, payload, CRC-16. */
-auv_frame acoustics_frame_find(const uint8_t *buf, size_t len);
+/* One packet, an auv_framing_fn: sync A5 5A, version, length, payload, CRC-16. */
+auv_framing_result acoustics_frame_find(const uint8_t *buf, size_t len);
 
 /* CRC-16/CCITT-FALSE (polynomial 0x1021, initial 0xFFFF, no reflection). */
 uint16_t acoustics_crc16(const uint8_t *data, size_t len);

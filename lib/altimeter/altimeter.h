@@ -13,7 +13,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -22,11 +22,11 @@ extern "C" {
 /* Longer than any line either format sends (NMEA allows 82 characters). */
 #define ALTIMETER_MAX_LINE 128
 
-/* One line, an auv_frame_fn. The record is the line without its CR LF and
+/* One line, an auv_framing_fn. The record is the line without its CR LF and
  * without any bytes before it that cannot belong to a line (binary noise); an
- * NMEA sentence starts at its '$'. AUV_FRAME_BAD_CHECKSUM: an NMEA sentence
- * whose `*hh` does not match; AUV_FRAME_BAD_RECORD: a line too long. */
-auv_frame altimeter_frame_find(const uint8_t *buf, size_t len);
+ * NMEA sentence starts at its '$'. AUV_FRAMING_BAD_CHECKSUM: an NMEA sentence
+ * whose `*hh` does not match; AUV_FRAMING_BAD_RECORD: a line too long. */
+auv_framing_result altimeter_frame_find(const uint8_t *buf, size_t len);
 
 enum altimeter_format {
     ALTIMETER_PA500 = 0,

@@ -27,9 +27,9 @@ uint8_t altimeter_nmea_checksum(const uint8_t *body, size_t len)
     return x;
 }
 
-auv_frame altimeter_frame_find(const uint8_t *buf, size_t len)
+auv_framing_result altimeter_frame_find(const uint8_t *buf, size_t len)
 {
-    auv_frame r = {AUV_FRAME_NEED_MORE, 0, 0, 0, 0};
+    auv_framing_result r = {AUV_FRAMING_NEED_MORE, 0, 0, 0, 0};
     /* Skip line feeds and bytes no line holds. */
     size_t start = 0;
     while (start < len && (buf[start] == '\n' || !line_char(buf[start])))
@@ -44,7 +44,7 @@ auv_frame altimeter_frame_find(const uint8_t *buf, size_t len)
         }
     if (!nl) {
         if (len - start > ALTIMETER_MAX_LINE) {
-            r.status = AUV_FRAME_BAD_RECORD;
+            r.status = AUV_FRAMING_BAD_RECORD;
             r.start = start;
             r.consumed = r.garbage = len;
             return r;
@@ -64,11 +64,11 @@ auv_frame altimeter_frame_find(const uint8_t *buf, size_t len)
     r.consumed = end + 1;
     r.garbage = start; /* everything before the record's first byte */
     if (r.length > ALTIMETER_MAX_LINE) {
-        r.status = AUV_FRAME_BAD_RECORD;
+        r.status = AUV_FRAMING_BAD_RECORD;
         r.garbage = r.consumed;
         return r;
     }
-    r.status = AUV_FRAME_OK;
+    r.status = AUV_FRAMING_OK;
     if (dollar) {
         const uint8_t *star = memchr(buf + start, '*', r.length);
         if (star) {
@@ -77,7 +77,7 @@ auv_frame altimeter_frame_find(const uint8_t *buf, size_t len)
             int hi = tail >= 2 ? hexval(star[1]) : -1, lo = tail >= 2 ? hexval(star[2]) : -1;
             if (hi < 0 || lo < 0 || tail != 2 ||
                 altimeter_nmea_checksum(buf + start + 1, body) != (uint8_t)(hi << 4 | lo))
-                r.status = AUV_FRAME_BAD_CHECKSUM;
+                r.status = AUV_FRAMING_BAD_CHECKSUM;
         }
     }
     return r;

@@ -15,7 +15,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -26,13 +26,13 @@ extern "C" {
 /* More data types than this in one header is taken for a false sync. */
 #define PD0_MAX_DATA_TYPES 64
 
-/* Scans buf for the next ensemble (an auv_frame_fn). On AUV_FRAME_OK the
+/* Scans buf for the next ensemble (an auv_framing_fn). On AUV_FRAMING_OK the
  * ensemble is buf[start, start + length), checksum included. On
- * AUV_FRAME_BAD_CHECKSUM and AUV_FRAME_BAD_RECORD (7F 7F followed by an
+ * AUV_FRAMING_BAD_CHECKSUM and AUV_FRAMING_BAD_RECORD (7F 7F followed by an
  * impossible header: a false sync), consumed stops one byte past the
  * candidate's start, so a real ensemble that begins inside a corrupt one is
  * still found. */
-auv_frame pd0_frame_find(const uint8_t *buf, size_t len);
+auv_framing_result pd0_frame_find(const uint8_t *buf, size_t len);
 
 /* The checksum PD0 carries: the sum of every byte before it, modulo 65536. */
 uint16_t pd0_checksum(const uint8_t *buf, size_t len);

@@ -18,20 +18,20 @@ uint16_t pd0_checksum(const uint8_t *buf, size_t len)
     return (uint16_t)sum;
 }
 
-static auv_frame need_more(size_t drop)
+static auv_framing_result need_more(size_t drop)
 {
-    auv_frame r = {AUV_FRAME_NEED_MORE, drop, 0, drop, drop};
+    auv_framing_result r = {AUV_FRAMING_NEED_MORE, drop, 0, drop, drop};
     return r;
 }
 
 /* Rejects the candidate at k and resumes the scan one byte later. */
-static auv_frame reject(int status, size_t k, size_t length)
+static auv_framing_result reject(int status, size_t k, size_t length)
 {
-    auv_frame r = {status, k, length, k + 1, k + 1};
+    auv_framing_result r = {status, k, length, k + 1, k + 1};
     return r;
 }
 
-auv_frame pd0_frame_find(const uint8_t *buf, size_t len)
+auv_framing_result pd0_frame_find(const uint8_t *buf, size_t len)
 {
     size_t k = 0;
     for (;;) {
@@ -54,23 +54,23 @@ auv_frame pd0_frame_find(const uint8_t *buf, size_t len)
     size_t ntypes = h[5];
     size_t header_len = 6 + 2 * ntypes;
     if (ntypes == 0 || ntypes > PD0_MAX_DATA_TYPES || nbytes < header_len + 2)
-        return reject(AUV_FRAME_BAD_RECORD, k, 0);
+        return reject(AUV_FRAMING_BAD_RECORD, k, 0);
     if (len - k < header_len + 2)
         return need_more(k);
     /* The fixed leader comes right after the offsets; every block starts
      * inside the ensemble. These reject most false syncs before waiting for
      * a byte count that may be tens of kilobytes of garbage. */
     if (u16le(h + 6) != header_len || u16le(h + header_len) != PD0_ID_FIXED_LEADER)
-        return reject(AUV_FRAME_BAD_RECORD, k, 0);
+        return reject(AUV_FRAMING_BAD_RECORD, k, 0);
     for (size_t i = 0; i < ntypes; i++) {
         size_t off = u16le(h + 6 + 2 * i);
         if (off < header_len || off + 2 > nbytes)
-            return reject(AUV_FRAME_BAD_RECORD, k, 0);
+            return reject(AUV_FRAMING_BAD_RECORD, k, 0);
     }
     if (len - k < nbytes + 2)
         return need_more(k);
     if (pd0_checksum(h, nbytes) != u16le(h + nbytes))
-        return reject(AUV_FRAME_BAD_CHECKSUM, k, nbytes + 2);
-    auv_frame r = {AUV_FRAME_OK, k, nbytes + 2, k + nbytes + 2, k};
+        return reject(AUV_FRAMING_BAD_CHECKSUM, k, nbytes + 2);
+    auv_framing_result r = {AUV_FRAMING_OK, k, nbytes + 2, k + nbytes + 2, k};
     return r;
 }

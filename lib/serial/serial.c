@@ -199,9 +199,9 @@ void serial_reader_reject(serial_reader *r, const char *what)
 
 static void count(serial_reader *r, int status)
 {
-    if (status == AUV_FRAME_OK) {
+    if (status == AUV_FRAMING_OK) {
         ++*r->c_records;
-    } else if (status == AUV_FRAME_BAD_CHECKSUM) {
+    } else if (status == AUV_FRAMING_BAD_CHECKSUM) {
         ++*r->c_bad_checksums;
         log_reject(r, "a record with a bad checksum rejected");
     } else {
@@ -240,7 +240,7 @@ static void drain(serial_reader *r)
     size_t len;
     int st;
     uint64_t garbage = r->framer.garbage_bytes;
-    while ((st = auv_framer_next(&r->framer, &rec, &len)) != AUV_FRAME_NEED_MORE) {
+    while ((st = auv_framer_next(&r->framer, &rec, &len)) != AUV_FRAMING_NEED_MORE) {
         count(r, st);
         r->spec.on_record(r->spec.user, st, rec, len);
     }
@@ -271,14 +271,14 @@ static bool frame_next(serial_reader *r)
         uint64_t garbage = r->framer.garbage_bytes;
         int st = auv_framer_next(&r->framer, &rec, &len);
         count_garbage(r, r->framer.garbage_bytes - garbage);
-        if (st == AUV_FRAME_OK) {
+        if (st == AUV_FRAMING_OK) {
             memcpy(r->held, rec, len);
             r->held_len = len;
             r->have_held = true;
             r->held_time = r->spec.record_time ? r->spec.record_time(r->spec.user, r->held, len) : -1;
             return true;
         }
-        if (st != AUV_FRAME_NEED_MORE) {
+        if (st != AUV_FRAMING_NEED_MORE) {
             count(r, st);
             r->spec.on_record(r->spec.user, st, rec, len);
             continue;
@@ -294,8 +294,8 @@ static bool frame_next(serial_reader *r)
 static void deliver_held(serial_reader *r)
 {
     r->have_held = false;
-    count(r, AUV_FRAME_OK);
-    r->spec.on_record(r->spec.user, AUV_FRAME_OK, r->held, r->held_len);
+    count(r, AUV_FRAMING_OK);
+    r->spec.on_record(r->spec.user, AUV_FRAMING_OK, r->held, r->held_len);
 }
 
 static void replay_finished(serial_reader *r)
@@ -417,7 +417,7 @@ serial_reader *serial_reader_start(auv_proc *p, const serial_reader_spec *spec)
         return NULL;
     }
     serial_reader *r = calloc(1, sizeof *r);
-    if (!r || !(r->held = malloc(AUV_FRAME_BUFFER))) {
+    if (!r || !(r->held = malloc(AUV_FRAMING_BUFFER))) {
         free(r);
         auv_error(spec->section, "out of memory");
         return NULL;

@@ -22,7 +22,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "frame/frame.h"
+#include "framing/framing.h"
 #include "backoff/backoff.h"
 #include "proc/proc.h"
 
@@ -47,7 +47,7 @@ typedef struct serial_reader serial_reader;
 
 typedef struct {
     const char *section;      /* configuration section and log prefix: "dvl" */
-    auv_frame_fn find;        /* the protocol's frame finder */
+    auv_framing_fn find;        /* the protocol's frame finder */
     /* Every framer event but NEED_MORE: records (OK) and rejections. */
     void (*on_record)(void *user, int status, const uint8_t *rec, size_t len);
     /* After each successful open (e.g. to send a start command); may be NULL. */

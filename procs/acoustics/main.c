@@ -25,7 +25,7 @@ typedef struct {
 static void on_record(void *user, int status, const uint8_t *rec, size_t len)
 {
     acoustics_proc *a = user;
-    if (status != AUV_FRAME_OK)
+    if (status != AUV_FRAMING_OK)
         return; /* counted and logged by the reader */
     acoustics_packet pkt;
     int rc = acoustics_decode(rec, len, &pkt);

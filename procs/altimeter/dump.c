@@ -6,7 +6,7 @@
 #include <string.h>
 
 #include "altimeter/altimeter.h"
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 typedef struct {
     const char *path;
@@ -29,12 +29,12 @@ static void print_number(FILE *out, double v)
 static void on_event(void *ctx, int status, const uint8_t *rec, size_t len, uint64_t offset)
 {
     dump_ctx *c = ctx;
-    if (status == AUV_FRAME_BAD_CHECKSUM) {
+    if (status == AUV_FRAMING_BAD_CHECKSUM) {
         fprintf(c->err, "auv-altimeter: %s: offset %llu: bad NMEA checksum: %.*s\n", c->path,
                 (unsigned long long)offset, (int)len, (const char *)rec);
         return;
     }
-    if (status != AUV_FRAME_OK) {
+    if (status != AUV_FRAMING_OK) {
         fprintf(c->err, "auv-altimeter: %s: offset %llu: line too long\n", c->path,
                 (unsigned long long)offset);
         return;
@@ -77,7 +77,7 @@ int altimeter_dump(const char *path, FILE *out, FILE *err)
         const uint8_t *rec;
         size_t len;
         int r;
-        while ((r = auv_framer_next(&framer, &rec, &len)) != AUV_FRAME_NEED_MORE)
+        while ((r = auv_framer_next(&framer, &rec, &len)) != AUV_FRAMING_NEED_MORE)
             on_event(&c, r, rec, len, 0);
     }
     fprintf(err, "auv-altimeter: %s: %lu readings, %lu other sentences or no echo, %lu invalid, %llu bad checksums\n",

@@ -33,7 +33,7 @@ static void publish(altimeter_proc *a, int8_t status, int8_t format, double alti
 static void on_record(void *user, int status, const uint8_t *rec, size_t len)
 {
     altimeter_proc *a = user;
-    if (status != AUV_FRAME_OK)
+    if (status != AUV_FRAMING_OK)
         return; /* counted and logged by the reader */
     altimeter_reading r;
     int d = altimeter_decode(rec, len, &r);

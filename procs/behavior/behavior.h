@@ -81,7 +81,7 @@ int mission_load(mission *m);
 void mission_on_tick(mission *m, const auv_tick_t *tick);
 void mission_end(mission *m, int status, const char *why);
 
-/* builtins.c: registers now(), leave(), setWaypoint(), cameras, drop(), ... and the native types */
+/* vehicle_builtins.c: registers now(), leave(), setWaypoint(), cameras, drop(), ... and the native types */
 int vehicle_register(mission *m);
 auv_value vehicle_robot(mission *m);
 auv_value vehicle_image(mission *m, const auv_frame_event_t *frame);

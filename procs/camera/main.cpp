@@ -3,7 +3,7 @@
 // JPEG-compressed and the bins found in them (docs/config/camera.md).
 #include <opencv2/core.hpp>
 
-#include "camera.h"
+#include "camera_loop.h"
 
 int main(int argc, char **argv)
 {

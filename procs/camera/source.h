@@ -1,6 +1,6 @@
 // Where a camera's frames come from: a V4L2 device, a video file or a folder of
 // images (docs/config/camera.md). The simulator's frames arrive on LCM instead
-// and need no source (camera.cpp).
+// and need no source (camera_loop.cpp).
 #ifndef AUV_CAMERA_SOURCE_H
 #define AUV_CAMERA_SOURCE_H
 

@@ -5,7 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "frame/frame.h"
+#include "framing/framing.h"
 #include "pd0/pd0.h"
 
 typedef struct {
@@ -52,12 +52,12 @@ static void print_ensemble(FILE *out, const pd0_ensemble *e)
 static void on_event(void *ctx, int status, const uint8_t *rec, size_t len, uint64_t offset)
 {
     dump_ctx *c = ctx;
-    if (status == AUV_FRAME_BAD_CHECKSUM) {
+    if (status == AUV_FRAMING_BAD_CHECKSUM) {
         fprintf(c->err, "auv-dvl: %s: offset %llu: bad checksum, ensemble skipped\n", c->path,
                 (unsigned long long)offset);
         return;
     }
-    if (status != AUV_FRAME_OK)
+    if (status != AUV_FRAMING_OK)
         return; /* a false sync: garbage */
     pd0_ensemble e;
     int d = pd0_decode(rec, len, &e);

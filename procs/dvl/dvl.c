@@ -148,7 +148,7 @@ static int decode(dvl_proc *d, const uint8_t *rec, size_t len, pd0_ensemble *e)
 static void on_record(void *user, int status, const uint8_t *rec, size_t len)
 {
     dvl_proc *d = user;
-    if (status != AUV_FRAME_OK)
+    if (status != AUV_FRAMING_OK)
         return; /* counted and logged by the reader */
     pd0_ensemble e;
     int rc = decode(d, rec, len, &e);

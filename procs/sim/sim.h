@@ -8,7 +8,7 @@
 
 #include "acoustics_device.h"
 #include "altimeter_device.h"
-#include "cameras.h"
+#include "rendered_cameras.h"
 #include "dac_server.h"
 #include "devices_file.h"
 #include "dvl_device.h"

@@ -11,7 +11,7 @@
 #include <string.h>
 
 #include "acoustics/acoustics.h"
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -87,8 +87,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const uint8_t *rec;
         size_t len;
         int st;
-        while ((st = auv_framer_next(&fr, &rec, &len)) != AUV_FRAME_NEED_MORE) {
-            if (st != AUV_FRAME_OK || acoustics_decode(rec, len, &p) != ACOUSTICS_DECODE_OK)
+        while ((st = auv_framer_next(&fr, &rec, &len)) != AUV_FRAMING_NEED_MORE) {
+            if (st != AUV_FRAMING_OK || acoustics_decode(rec, len, &p) != ACOUSTICS_DECODE_OK)
                 continue;
             /* A decoded packet encodes back to the same bytes. */
             uint8_t again[ACOUSTICS_MAX_PACKET];

@@ -5,7 +5,7 @@
 #include <stdlib.h>
 
 #include "altimeter/altimeter.h"
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -24,8 +24,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const uint8_t *rec;
         size_t len;
         int st;
-        while ((st = auv_framer_next(&fr, &rec, &len)) != AUV_FRAME_NEED_MORE) {
-            if (st != AUV_FRAME_OK)
+        while ((st = auv_framer_next(&fr, &rec, &len)) != AUV_FRAMING_NEED_MORE) {
+            if (st != AUV_FRAMING_OK)
                 continue;
             if (len > ALTIMETER_MAX_LINE)
                 abort();

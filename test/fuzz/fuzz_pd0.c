@@ -4,17 +4,17 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "frame/frame.h"
+#include "framing/framing.h"
 #include "pd0/pd0.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 static void check(const uint8_t *buf, size_t len)
 {
-    auv_frame f = pd0_frame_find(buf, len);
+    auv_framing_result f = pd0_frame_find(buf, len);
     if (f.consumed > len || f.garbage > f.consumed)
         abort();
-    if (f.status == AUV_FRAME_OK) {
+    if (f.status == AUV_FRAMING_OK) {
         if (f.start + f.length > len || f.consumed != f.start + f.length)
             abort();
         pd0_ensemble e;
@@ -39,8 +39,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const uint8_t *rec;
         size_t len;
         int r;
-        while ((r = auv_framer_next(&fr, &rec, &len)) != AUV_FRAME_NEED_MORE)
-            if (r == AUV_FRAME_OK)
+        while ((r = auv_framer_next(&fr, &rec, &len)) != AUV_FRAMING_NEED_MORE)
+            if (r == AUV_FRAMING_OK)
                 (void)pd0_decode(rec, len, &e);
     }
     return 0;

@@ -9,7 +9,7 @@
 #include <cmocka.h>
 
 #include "acoustics/acoustics.h"
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -196,8 +196,8 @@ static void test_encode_decode_roundtrip(void **state)
     uint8_t buf[ACOUSTICS_MAX_PACKET];
     size_t n = acoustics_encode(&p, buf, sizeof buf);
     assert_int_equal(n, 4 + 5 + 6 * 6 + 2);
-    auv_frame f = acoustics_frame_find(buf, n);
-    assert_int_equal(f.status, AUV_FRAME_OK);
+    auv_framing_result f = acoustics_frame_find(buf, n);
+    assert_int_equal(f.status, AUV_FRAMING_OK);
     assert_int_equal(f.length, n);
     acoustics_packet q;
     assert_int_equal(acoustics_decode(buf, n, &q), ACOUSTICS_DECODE_OK);
@@ -250,9 +250,9 @@ static void test_stream_garbage_and_bad_crc(void **state)
             const uint8_t *rec;
             size_t rl;
             int r;
-            while ((r = auv_framer_next(&fr, &rec, &rl)) != AUV_FRAME_NEED_MORE) {
+            while ((r = auv_framer_next(&fr, &rec, &rl)) != AUV_FRAMING_NEED_MORE) {
                 acoustics_packet q;
-                if (r == AUV_FRAME_OK && acoustics_decode(rec, rl, &q) == ACOUSTICS_DECODE_OK && got < 8)
+                if (r == AUV_FRAMING_OK && acoustics_decode(rec, rl, &q) == ACOUSTICS_DECODE_OK && got < 8)
                     seqs[got++] = q.sequence;
             }
         }

@@ -9,7 +9,7 @@
 #include <cmocka.h>
 
 #include "altimeter/altimeter.h"
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 /* Collected results of a stream. */
 typedef struct {
@@ -29,8 +29,8 @@ static void feed(const char *data, size_t len, size_t chunk, results *res, auv_f
         const uint8_t *rec;
         size_t rec_len;
         int r;
-        while ((r = auv_framer_next(fr, &rec, &rec_len)) != AUV_FRAME_NEED_MORE) {
-            if (r != AUV_FRAME_OK)
+        while ((r = auv_framer_next(fr, &rec, &rec_len)) != AUV_FRAMING_NEED_MORE) {
+            if (r != AUV_FRAMING_OK)
                 continue;
             altimeter_reading a;
             int d = altimeter_decode(rec, rec_len, &a);
@@ -94,20 +94,20 @@ static void test_checksum(void **state)
 {
     (void)state;
     const char *good = "$SDDBT,7.7,f,2.3,M,1.3,F*05\r\n";
-    auv_frame f = altimeter_frame_find((const uint8_t *)good, strlen(good));
-    assert_int_equal(f.status, AUV_FRAME_OK);
+    auv_framing_result f = altimeter_frame_find((const uint8_t *)good, strlen(good));
+    assert_int_equal(f.status, AUV_FRAMING_OK);
     assert_int_equal(f.start, 0);
     assert_int_equal(f.length, strlen(good) - 2);
     assert_int_equal(f.consumed, strlen(good));
     const char *bad = "$SDDBT,7.7,f,2.4,M,1.3,F*05\r\n";
     f = altimeter_frame_find((const uint8_t *)bad, strlen(bad));
-    assert_int_equal(f.status, AUV_FRAME_BAD_CHECKSUM);
+    assert_int_equal(f.status, AUV_FRAMING_BAD_CHECKSUM);
     assert_int_equal(f.consumed, strlen(bad));
     const char *lower = "$SDDBT,7.9,f,2.4,M,1.3,F*0c\n";
-    assert_int_equal(altimeter_frame_find((const uint8_t *)lower, strlen(lower)).status, AUV_FRAME_OK);
+    assert_int_equal(altimeter_frame_find((const uint8_t *)lower, strlen(lower)).status, AUV_FRAMING_OK);
     const char *cut = "$SDDBT,7.9,f,2.4,M,1.3,F*0\n";
     assert_int_equal(altimeter_frame_find((const uint8_t *)cut, strlen(cut)).status,
-                     AUV_FRAME_BAD_CHECKSUM);
+                     AUV_FRAMING_BAD_CHECKSUM);
 }
 
 static const char stream_text[] =

@@ -9,7 +9,7 @@
 
 #include <cmocka.h>
 
-#include "frame/frame.h"
+#include "framing/framing.h"
 #include "pd0/pd0.h"
 
 static void put16(uint8_t *p, unsigned v)
@@ -111,8 +111,8 @@ static void test_decode_all_fields(void **state)
     uint8_t buf[4096];
     spec s = default_spec();
     size_t n = build(&s, buf);
-    auv_frame f = pd0_frame_find(buf, n);
-    assert_int_equal(f.status, AUV_FRAME_OK);
+    auv_framing_result f = pd0_frame_find(buf, n);
+    assert_int_equal(f.status, AUV_FRAMING_OK);
     assert_int_equal(f.start, 0);
     assert_int_equal(f.length, n);
     assert_int_equal(f.consumed, n);
@@ -156,8 +156,8 @@ static int feed(const uint8_t *data, size_t len, size_t chunk, unsigned *numbers
         const uint8_t *rec;
         size_t rec_len;
         int r;
-        while ((r = auv_framer_next(fr, &rec, &rec_len)) != AUV_FRAME_NEED_MORE) {
-            if (r != AUV_FRAME_OK)
+        while ((r = auv_framer_next(fr, &rec, &rec_len)) != AUV_FRAMING_NEED_MORE) {
+            if (r != AUV_FRAMING_OK)
                 continue;
             pd0_ensemble e;
             assert_int_equal(pd0_decode(rec, rec_len, &e), PD0_DECODE_OK);
@@ -252,14 +252,14 @@ static void test_need_more_keeps_partial(void **state)
     spec s = default_spec();
     size_t n = build(&s, buf);
     for (size_t cut = 0; cut < n; cut++) {
-        auv_frame f = pd0_frame_find(buf, cut);
-        assert_int_equal(f.status, AUV_FRAME_NEED_MORE);
+        auv_framing_result f = pd0_frame_find(buf, cut);
+        assert_int_equal(f.status, AUV_FRAMING_NEED_MORE);
         assert_int_equal(f.consumed, 0); /* the start is kept: nothing dropped */
     }
     /* A trailing lone 7F is kept: it may begin a header. */
     uint8_t g[3] = {0x01, 0x02, 0x7F};
-    auv_frame f = pd0_frame_find(g, 3);
-    assert_int_equal(f.status, AUV_FRAME_NEED_MORE);
+    auv_framing_result f = pd0_frame_find(g, 3);
+    assert_int_equal(f.status, AUV_FRAMING_NEED_MORE);
     assert_int_equal(f.consumed, 2);
 }
 
@@ -269,8 +269,8 @@ static void test_false_sync_rejected_quickly(void **state)
     /* 7F 7F with a huge byte count and offsets that make no sense: rejected
      * without waiting for 60 kB. */
     uint8_t g[16] = {0x7F, 0x7F, 0x00, 0xF0, 0x00, 0x02, 0x55, 0x00, 0x99, 0x00, 0, 0, 0, 0, 0, 0};
-    auv_frame f = pd0_frame_find(g, sizeof g);
-    assert_int_equal(f.status, AUV_FRAME_BAD_RECORD);
+    auv_framing_result f = pd0_frame_find(g, sizeof g);
+    assert_int_equal(f.status, AUV_FRAMING_BAD_RECORD);
     assert_int_equal(f.consumed, 1);
 }
 
@@ -282,7 +282,7 @@ static void test_short_variable_leader(void **state)
     s.variable_len = 24; /* through roll, no temperature */
     size_t n = build(&s, buf);
     pd0_ensemble e;
-    assert_int_equal(pd0_frame_find(buf, n).status, AUV_FRAME_OK);
+    assert_int_equal(pd0_frame_find(buf, n).status, AUV_FRAMING_OK);
     assert_int_equal(pd0_decode(buf, n, &e), PD0_DECODE_OK);
     assert_true(e.has_attitude);
     assert_false(e.has_temperature);
@@ -292,7 +292,7 @@ static void test_short_variable_leader(void **state)
 
     s.variable_len = 10; /* stops before the MSB and the attitude */
     n = build(&s, buf);
-    assert_int_equal(pd0_frame_find(buf, n).status, AUV_FRAME_OK);
+    assert_int_equal(pd0_frame_find(buf, n).status, AUV_FRAMING_OK);
     assert_int_equal(pd0_decode(buf, n, &e), PD0_DECODE_OK);
     assert_true(e.has_variable_leader);
     assert_false(e.has_attitude);
@@ -367,7 +367,7 @@ static void test_missing_bottom_track(void **state)
     s.vendor_blocks = 2;
     size_t n = build(&s, buf);
     pd0_ensemble e;
-    assert_int_equal(pd0_frame_find(buf, n).status, AUV_FRAME_OK);
+    assert_int_equal(pd0_frame_find(buf, n).status, AUV_FRAMING_OK);
     assert_int_equal(pd0_decode(buf, n, &e), PD0_DECODE_OK);
     assert_false(e.has_bottom_track);
     assert_false(pd0_bottom_lock(&e));
@@ -414,8 +414,8 @@ static void encode_decode(const pd0_encode_input *in, pd0_ensemble *out)
     uint8_t buf[PD0_ENCODED_BYTES];
     size_t n = pd0_encode(in, buf, sizeof buf);
     assert_true(n > 0 && n <= sizeof buf);
-    auv_frame f = pd0_frame_find(buf, n);
-    assert_int_equal(f.status, AUV_FRAME_OK);
+    auv_framing_result f = pd0_frame_find(buf, n);
+    assert_int_equal(f.status, AUV_FRAMING_OK);
     assert_int_equal(f.start, 0);
     assert_int_equal(f.length, n);
     assert_int_equal(pd0_decode(buf, n, out), PD0_DECODE_OK);

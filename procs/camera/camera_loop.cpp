@@ -1,6 +1,6 @@
 // The camera process: sleeps until CAMERA_CMD starts it, then reads frames,
 // runs the configured vision on each and publishes FRAME_<NAME> events.
-#include "camera.h"
+#include "camera_loop.h"
 
 #include <algorithm>
 #include <cctype>

@@ -1,7 +1,7 @@
 // The camera process's state: its configuration, its source, and what a
 // CAMERA_CMD has asked of it (docs/config/camera.md, docs/protocols/sim-camera.md).
-#ifndef AUV_CAMERA_CAMERA_H
-#define AUV_CAMERA_CAMERA_H
+#ifndef AUV_CAMERA_CAMERA_LOOP_H
+#define AUV_CAMERA_CAMERA_LOOP_H
 
 #include <memory>
 #include <string>

@@ -6,9 +6,12 @@
  * says where the next record is and how many bytes the caller may drop.
  * Each protocol module (pd0, altimeter, acoustics) provides one; this module
  * only carries the bytes. No allocation, no I/O.
+ *
+ * Names: auv_framing_* for the finders' results and types, auv_framer for the
+ * buffer; a "frame" elsewhere in the project is a camera's image.
  */
-#ifndef AUV_FRAME_H
-#define AUV_FRAME_H
+#ifndef AUV_FRAMING_H
+#define AUV_FRAMING_H
 
 #include <stddef.h>
 #include <stdint.h>
@@ -18,48 +21,48 @@
 extern "C" {
 #endif
 
-enum auv_frame_status {
-    AUV_FRAME_NEED_MORE = 0,    /* no complete record yet: drop `consumed` bytes, read more */
-    AUV_FRAME_OK = 1,           /* a record at buf + start, `length` bytes */
-    AUV_FRAME_BAD_CHECKSUM = 2, /* a well-formed record whose checksum is wrong */
-    AUV_FRAME_BAD_RECORD = 3,   /* a record start followed by something impossible */
+enum auv_framing_status {
+    AUV_FRAMING_NEED_MORE = 0,    /* no complete record yet: drop `consumed` bytes, read more */
+    AUV_FRAMING_OK = 1,           /* a record at buf + start, `length` bytes */
+    AUV_FRAMING_BAD_CHECKSUM = 2, /* a well-formed record whose checksum is wrong */
+    AUV_FRAMING_BAD_RECORD = 3,   /* a record start followed by something impossible */
 };
 
 typedef struct {
-    int status;      /* enum auv_frame_status */
+    int status;      /* enum auv_framing_status */
     size_t start;    /* offset of the record (or of the rejected candidate) in buf */
     size_t length;   /* OK and BAD_CHECKSUM: bytes of the record */
     size_t consumed; /* bytes the caller drops from the front of buf before the next call */
     size_t garbage;  /* bytes among those that belonged to no record */
-} auv_frame;
+} auv_framing_result;
 
-typedef auv_frame (*auv_frame_fn)(const uint8_t *buf, size_t len);
+typedef auv_framing_result (*auv_framing_fn)(const uint8_t *buf, size_t len);
 
 /* Larger than the largest record of any protocol here (a PD0 ensemble is at
  * most 65537 bytes), with room for one read. */
-#define AUV_FRAME_BUFFER (65537u + 8192u)
+#define AUV_FRAMING_BUFFER (65537u + 8192u)
 
 typedef struct {
-    auv_frame_fn find;
-    uint8_t buf[AUV_FRAME_BUFFER];
+    auv_framing_fn find;
+    uint8_t buf[AUV_FRAMING_BUFFER];
     size_t len;
     size_t pending;   /* bytes of the record handed out last, dropped at the next call */
     /* counters since init */
     uint64_t records, bad_checksums, bad_records, garbage_bytes;
 } auv_framer;
 
-void auv_framer_init(auv_framer *f, auv_frame_fn find);
+void auv_framer_init(auv_framer *f, auv_framing_fn find);
 /* Where to read into, and how much fits; then auv_framer_push(n) after a read of n bytes. */
 uint8_t *auv_framer_tail(auv_framer *f);
 size_t auv_framer_space(auv_framer *f);
 void auv_framer_push(auv_framer *f, size_t n);
 /* Copies up to len bytes in; returns how many fit (all of them after each
- * auv_framer_next has returned AUV_FRAME_NEED_MORE once). */
+ * auv_framer_next has returned AUV_FRAMING_NEED_MORE once). */
 size_t auv_framer_write(auv_framer *f, const uint8_t *data, size_t len);
-/* The next event. AUV_FRAME_OK: *rec and *rec_len give the record, valid until
- * the next call. AUV_FRAME_BAD_CHECKSUM and AUV_FRAME_BAD_RECORD are reported
+/* The next event. AUV_FRAMING_OK: *rec and *rec_len give the record, valid until
+ * the next call. AUV_FRAMING_BAD_CHECKSUM and AUV_FRAMING_BAD_RECORD are reported
  * (and counted) one at a time, *rec pointing at the rejected bytes.
- * AUV_FRAME_NEED_MORE: read more. */
+ * AUV_FRAMING_NEED_MORE: read more. */
 int auv_framer_next(auv_framer *f, const uint8_t **rec, size_t *rec_len);
 /* Forgets buffered bytes (after the device was reopened); counters stay. */
 void auv_framer_reset(auv_framer *f);
@@ -68,9 +71,9 @@ void auv_framer_reset(auv_framer *f);
  * but NEED_MORE, with the file offset of the record. Returns 0, or -1 with
  * errno on a read error. Bytes left at the end (a partial record) stay in
  * f->len for the caller to report. */
-typedef void (*auv_frame_event_fn)(void *ctx, int status, const uint8_t *rec, size_t len,
+typedef void (*auv_framing_event_fn)(void *ctx, int status, const uint8_t *rec, size_t len,
                                    uint64_t offset);
-int auv_framer_read_file(auv_framer *f, FILE *in, auv_frame_event_fn on_event, void *ctx);
+int auv_framer_read_file(auv_framer *f, FILE *in, auv_framing_event_fn on_event, void *ctx);
 
 #ifdef __cplusplus
 }

@@ -1,4 +1,4 @@
-#include "cameras.h"
+#include "rendered_cameras.h"
 
 #include <atomic>
 #include <cmath>

@@ -5,8 +5,8 @@
  * its own thread, so a slow frame never holds up the dynamics or the devices;
  * a frame falling due while the last is still being drawn is skipped (counted).
  * C interface, so the rest of the simulator stays C. */
-#ifndef AUV_SIM_CAMERAS_H
-#define AUV_SIM_CAMERAS_H
+#ifndef AUV_SIM_RENDERED_CAMERAS_H
+#define AUV_SIM_RENDERED_CAMERAS_H
 
 #include <lcm/lcm.h>
 #include <stddef.h>

@@ -1,8 +1,8 @@
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 #include <string.h>
 
-void auv_framer_init(auv_framer *f, auv_frame_fn find)
+void auv_framer_init(auv_framer *f, auv_framing_fn find)
 {
     memset(f, 0, sizeof *f);
     f->find = find;
@@ -58,11 +58,11 @@ size_t auv_framer_write(auv_framer *f, const uint8_t *data, size_t len)
 int auv_framer_next(auv_framer *f, const uint8_t **rec, size_t *rec_len)
 {
     settle(f);
-    auv_frame r = f->find(f->buf, f->len);
+    auv_framing_result r = f->find(f->buf, f->len);
     f->garbage_bytes += r.garbage;
     *rec = NULL;
     *rec_len = 0;
-    if (r.status == AUV_FRAME_NEED_MORE) {
+    if (r.status == AUV_FRAMING_NEED_MORE) {
         drop(f, r.consumed);
         /* A finder that needs more while the buffer is full would stall the
          * stream forever: no protocol here has records that long, so the
@@ -71,16 +71,16 @@ int auv_framer_next(auv_framer *f, const uint8_t **rec, size_t *rec_len)
             f->garbage_bytes += f->len;
             f->len = 0;
         }
-        return AUV_FRAME_NEED_MORE;
+        return AUV_FRAMING_NEED_MORE;
     }
     /* The record stays in place until the next call; moving it now would
      * invalidate the pointer handed out. */
     *rec = f->buf + r.start;
-    *rec_len = r.status == AUV_FRAME_OK || r.status == AUV_FRAME_BAD_CHECKSUM ? r.length : 1;
+    *rec_len = r.status == AUV_FRAMING_OK || r.status == AUV_FRAMING_BAD_CHECKSUM ? r.length : 1;
     f->pending = r.consumed;
-    if (r.status == AUV_FRAME_OK)
+    if (r.status == AUV_FRAMING_OK)
         f->records++;
-    else if (r.status == AUV_FRAME_BAD_CHECKSUM)
+    else if (r.status == AUV_FRAMING_BAD_CHECKSUM)
         f->bad_checksums++;
     else
         f->bad_records++;
@@ -93,7 +93,7 @@ void auv_framer_reset(auv_framer *f)
     f->pending = 0;
 }
 
-int auv_framer_read_file(auv_framer *f, FILE *in, auv_frame_event_fn on_event, void *ctx)
+int auv_framer_read_file(auv_framer *f, FILE *in, auv_framing_event_fn on_event, void *ctx)
 {
     uint64_t offset = 0; /* file offset of f->buf[0] */
     for (;;) {
@@ -107,7 +107,7 @@ int auv_framer_read_file(auv_framer *f, FILE *in, auv_frame_event_fn on_event, v
             size_t rec_len;
             int r = auv_framer_next(f, &rec, &rec_len);
             offset += before - f->len; /* garbage dropped from the front */
-            if (r == AUV_FRAME_NEED_MORE)
+            if (r == AUV_FRAMING_NEED_MORE)
                 break;
             on_event(ctx, r, rec, rec_len, offset + (uint64_t)(rec - f->buf));
             offset += f->pending;
