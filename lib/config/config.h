@@ -7,6 +7,10 @@
  * ("propulsion.kp_depth (config/sim.conf:42) is a string, expected a real"),
  * never a silent conversion. A missing key gives the caller's default.
  *
+ * Modules read their sections through an auv_config_reader (below): the same
+ * getters with a range where one applies, and the first error kept, so a
+ * loader reads every key and fails once, naming the key and where it was set.
+ *
  * No global state: several configurations can be loaded at once.
  */
 #ifndef AUV_CONFIG_H
@@ -73,6 +77,46 @@ int auv_config_format(const auv_config *cfg, const char *key, char *buf, size_t 
 /* Writes every key as "section.key = value" lines (the form auv-config --dump prints),
  * with the file and overrides it came from in a comment header. 0 or -1 with errno. */
 int auv_config_write(const auv_config *cfg, const char *path);
+
+/* ------------------------------------------------------------------ reader
+ * The one way a module reads its keys. Each getter returns the value, or the
+ * default when the key is missing; a mistyped value, or one outside its range,
+ * is an error ("key (FILE:LINE): ...", "(default)" for a default out of range)
+ * and gives the default too. The first error is kept for the loader to return;
+ * report, when set, is told of every one as it happens (the process library
+ * logs them). */
+typedef struct {
+    const auv_config *cfg;
+    char error[512]; /* the first error; empty while there is none */
+    void (*report)(void *user, const char *key, const char *message);
+    void *user;
+} auv_config_reader;
+
+void auv_config_reader_init(auv_config_reader *r, const auv_config *cfg);
+double auv_config_read_real(auv_config_reader *r, const char *key, double def);
+/* A real in [lo, hi]. */
+double auv_config_read_real_in(auv_config_reader *r, const char *key, double def, double lo, double hi);
+/* A finite real > 0. */
+double auv_config_read_positive(auv_config_reader *r, const char *key, double def);
+/* A whole number in [lo, hi]. */
+int auv_config_read_int(auv_config_reader *r, const char *key, int def, int lo, int hi);
+const char *auv_config_read_string(auv_config_reader *r, const char *key, const char *def);
+bool auv_config_read_bool(auv_config_reader *r, const char *key, bool def);
+void auv_config_read_vec3(auv_config_reader *r, const char *key, const double def[3], double out[3]);
+/* A list of reals into out (up to max), returning the list's length; missing:
+ * 0 and out untouched. want > 0: exactly want values, else an error (three may
+ * be written as a vector [x, y, z]); want 0: any length up to max. */
+size_t auv_config_read_reals(auv_config_reader *r, const char *key, double *out, size_t max, size_t want);
+/* A list of vectors, the same way (want > 0: exactly want of them). */
+size_t auv_config_read_vec3s(auv_config_reader *r, const char *key, double (*out)[3], size_t max, size_t want);
+/* A key that must be set: false, with the error "key: missing (see)", when it is not. */
+bool auv_config_require(auv_config_reader *r, const char *key, const char *see);
+/* An error of the caller's own about key: "key (FILE:LINE): message". */
+void auv_config_reader_fail(auv_config_reader *r, const char *key, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+bool auv_config_reader_ok(const auv_config_reader *r);
+/* 0, or -1 with the first error copied into err. */
+int auv_config_reader_status(const auv_config_reader *r, char *err, size_t errlen);
 
 #ifdef __cplusplus
 }

@@ -9,26 +9,19 @@
 int auv_control_load(auv_control_params *p, const struct auv_config *cfg, char *err, size_t errlen)
 {
     auv_control_defaults(p);
-    struct {
-        const char *key;
-        double *value;
-    } keys[] = {
-        {"propulsion.long_distance", &p->long_distance}, {"propulsion.short_distance", &p->short_distance},
-        {"propulsion.big_turn", &p->big_turn},           {"propulsion.kp_heading", &p->kp_heading},
-        {"propulsion.kp_depth", &p->kp_depth},           {"propulsion.cruise_speed", &p->cruise_speed},
-    };
-    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
-        if (auv_config_real(cfg, keys[i].key, *keys[i].value, keys[i].value) == AUV_CONFIG_TYPE) {
-            snprintf(err, errlen, "%s", auv_config_error(cfg));
-            return -1;
-        }
-    }
+    auv_config_reader r;
+    auv_config_reader_init(&r, cfg);
+    p->long_distance = auv_config_read_real(&r, "propulsion.long_distance", p->long_distance);
+    p->short_distance = auv_config_read_real(&r, "propulsion.short_distance", p->short_distance);
+    p->big_turn = auv_config_read_real(&r, "propulsion.big_turn", p->big_turn);
+    p->kp_heading = auv_config_read_real(&r, "propulsion.kp_heading", p->kp_heading);
+    p->kp_depth = auv_config_read_real(&r, "propulsion.kp_depth", p->kp_depth);
+    p->cruise_speed = auv_config_read_real(&r, "propulsion.cruise_speed", p->cruise_speed);
     /* Unless given, the gain that damps the final approach critically. */
     p->velocity_gain = p->short_distance > 0 ? 4 * p->cruise_speed / p->short_distance : 0;
-    if (auv_config_real(cfg, "propulsion.velocity_gain", p->velocity_gain, &p->velocity_gain) == AUV_CONFIG_TYPE) {
-        snprintf(err, errlen, "%s", auv_config_error(cfg));
+    p->velocity_gain = auv_config_read_real(&r, "propulsion.velocity_gain", p->velocity_gain);
+    if (auv_config_reader_status(&r, err, errlen))
         return -1;
-    }
     if (auv_dynamics_load(&p->model, cfg, err, errlen))
         return -1;
     char why[200];

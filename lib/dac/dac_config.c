@@ -3,46 +3,28 @@
 #include "config/config.h"
 #include "dac/dac.h"
 
-#include <math.h>
 #include <stdio.h>
 
-static int get(const auv_config *cfg, const char *key, double *v, char *err, size_t errlen)
-{
-    if (auv_config_real(cfg, key, *v, v) == AUV_CONFIG_TYPE) {
-        snprintf(err, errlen, "%s", auv_config_error(cfg));
-        return -1;
-    }
-    return 0;
-}
-
-static int get_int(const auv_config *cfg, const char *key, int *v, char *err, size_t errlen)
-{
-    double d = *v;
-    if (get(cfg, key, &d, err, errlen))
-        return -1;
-    if (!(d >= -1e6 && d <= 1e6) || d != floor(d)) {
-        const char *where = auv_config_where(cfg, key);
-        snprintf(err, errlen, "%s (%s): %g is not a whole number", key, where ? where : "?", d);
-        return -1;
-    }
-    *v = (int)d;
-    return 0;
-}
+/* Whole numbers are read in this range; auv_dac_map_check says what the register map allows. */
+#define MAX_WHOLE 1000000
 
 int auv_dac_map_load(auv_dac_map *m, const struct auv_config *cfg, char *err, size_t errlen)
 {
     auv_dac_map_defaults(m);
-    if (get_int(cfg, "dac.ao_register", &m->ao_register, err, errlen) ||
-        get_int(cfg, "dac.outputs", &m->n_outputs, err, errlen) ||
-        get(cfg, "dac.ao_volts_per_count", &m->ao_volts_per_count, err, errlen) ||
-        get(cfg, "dac.ao_min_volts", &m->ao_min_volts, err, errlen) ||
-        get(cfg, "dac.ao_max_volts", &m->ao_max_volts, err, errlen) ||
-        get_int(cfg, "dac.ai_register", &m->ai_register, err, errlen) ||
-        get_int(cfg, "dac.inputs", &m->n_inputs, err, errlen) ||
-        get(cfg, "dac.ai_volts_per_count", &m->ai_volts_per_count, err, errlen) ||
-        get_int(cfg, "dac.supply_register", &m->supply_register, err, errlen) ||
-        get(cfg, "dac.supply_volts_per_count", &m->supply_volts_per_count, err, errlen) ||
-        get_int(cfg, "dac.coils", &m->n_coils, err, errlen))
+    auv_config_reader r;
+    auv_config_reader_init(&r, cfg);
+    m->ao_register = auv_config_read_int(&r, "dac.ao_register", m->ao_register, -MAX_WHOLE, MAX_WHOLE);
+    m->n_outputs = auv_config_read_int(&r, "dac.outputs", m->n_outputs, -MAX_WHOLE, MAX_WHOLE);
+    m->ao_volts_per_count = auv_config_read_real(&r, "dac.ao_volts_per_count", m->ao_volts_per_count);
+    m->ao_min_volts = auv_config_read_real(&r, "dac.ao_min_volts", m->ao_min_volts);
+    m->ao_max_volts = auv_config_read_real(&r, "dac.ao_max_volts", m->ao_max_volts);
+    m->ai_register = auv_config_read_int(&r, "dac.ai_register", m->ai_register, -MAX_WHOLE, MAX_WHOLE);
+    m->n_inputs = auv_config_read_int(&r, "dac.inputs", m->n_inputs, -MAX_WHOLE, MAX_WHOLE);
+    m->ai_volts_per_count = auv_config_read_real(&r, "dac.ai_volts_per_count", m->ai_volts_per_count);
+    m->supply_register = auv_config_read_int(&r, "dac.supply_register", m->supply_register, -MAX_WHOLE, MAX_WHOLE);
+    m->supply_volts_per_count = auv_config_read_real(&r, "dac.supply_volts_per_count", m->supply_volts_per_count);
+    m->n_coils = auv_config_read_int(&r, "dac.coils", m->n_coils, -MAX_WHOLE, MAX_WHOLE);
+    if (auv_config_reader_status(&r, err, errlen))
         return -1;
     char why[200];
     if (auv_dac_map_check(m, why, sizeof why)) {

@@ -1,7 +1,6 @@
 #include "pool/pool.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -23,73 +22,44 @@ void auv_pool_defaults(auv_pool *pool)
     pool->pinger_frequency = 27000;
 }
 
-static int fail(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return -1;
-}
-
-/* A getter's status: a missing key keeps the default, a mistyped one is an error. */
-static int checked(const auv_config *cfg, int status, char *err, size_t errlen)
-{
-    if (status == AUV_CONFIG_TYPE)
-        return fail(err, errlen, "%s", auv_config_error(cfg));
-    return 0;
-}
-
-static const char *where(const auv_config *cfg, const char *key)
-{
-    const char *w = auv_config_where(cfg, key);
-    return w ? w : "default";
-}
-
-static int read_positive(const auv_config *cfg, const char *key, double *v, char *err, size_t errlen)
-{
-    if (checked(cfg, auv_config_real(cfg, key, *v, v), err, errlen)) return -1;
-    if (!isfinite(*v) || *v <= 0)
-        return fail(err, errlen, "%s (%s) must be a positive number, got %g", key, where(cfg, key), *v);
-    return 0;
-}
-
+/* Reads the section in order, each step on the values before it (the bins must
+ * lie in the pool just read); stops at the first error. */
 int auv_pool_from_config(const auv_config *cfg, auv_pool *pool, char *err, size_t errlen)
 {
+    auv_config_reader r;
+    auv_config_reader_init(&r, cfg);
+#define CHECK() \
+    do { \
+        if (!auv_config_reader_ok(&r)) return auv_config_reader_status(&r, err, errlen); \
+    } while (0)
     double v[3];
     double corner[3] = {pool->min_corner[0], pool->min_corner[1], 0};
-    if (checked(cfg, auv_config_vec3(cfg, "pool.min_corner", corner, v), err, errlen)) return -1;
+    auv_config_read_vec3(&r, "pool.min_corner", corner, v);
     pool->min_corner[0] = v[0];
     pool->min_corner[1] = v[1];
     double size[3] = {pool->size[0], pool->size[1], 0};
-    if (checked(cfg, auv_config_vec3(cfg, "pool.size", size, v), err, errlen)) return -1;
+    auv_config_read_vec3(&r, "pool.size", size, v);
+    CHECK();
     if (!(v[0] > 0 && v[1] > 0))
-        return fail(err, errlen, "pool.size (%s) needs positive x and y, got [%g, %g]", where(cfg, "pool.size"),
-                    v[0], v[1]);
+        auv_config_reader_fail(&r, "pool.size", "needs positive x and y, got [%g, %g]", v[0], v[1]);
+    CHECK();
     pool->size[0] = v[0];
     pool->size[1] = v[1];
-    if (read_positive(cfg, "pool.depth", &pool->depth, err, errlen)) return -1;
-    if (read_positive(cfg, "pool.tile_size", &pool->tile_size, err, errlen)) return -1;
-    if (checked(cfg, auv_config_real(cfg, "pool.grout_width", pool->grout_width, &pool->grout_width), err, errlen))
-        return -1;
-    if (read_positive(cfg, "pool.sound_speed", &pool->sound_speed, err, errlen)) return -1;
-
-    double length = 0.91, width = 0.61, border = 0.08;
-    if (read_positive(cfg, "pool.bin_length", &length, err, errlen)) return -1;
-    if (read_positive(cfg, "pool.bin_width", &width, err, errlen)) return -1;
-    if (read_positive(cfg, "pool.bin_border", &border, err, errlen)) return -1;
+    pool->depth = auv_config_read_positive(&r, "pool.depth", pool->depth);
+    pool->tile_size = auv_config_read_positive(&r, "pool.tile_size", pool->tile_size);
+    pool->grout_width = auv_config_read_real(&r, "pool.grout_width", pool->grout_width);
+    pool->sound_speed = auv_config_read_positive(&r, "pool.sound_speed", pool->sound_speed);
+    double length = auv_config_read_positive(&r, "pool.bin_length", 0.91);
+    double width = auv_config_read_positive(&r, "pool.bin_width", 0.61);
+    double border = auv_config_read_positive(&r, "pool.bin_border", 0.08);
+    CHECK();
     if (2 * border >= width)
-        return fail(err, errlen, "pool.bin_border (%s) leaves no interior in a %g m wide bin",
-                    where(cfg, "pool.bin_border"), width);
+        auv_config_reader_fail(&r, "pool.bin_border", "leaves no interior in a %g m wide bin", width);
+    CHECK();
 
     double bins[AUV_POOL_MAX_BINS][3];
-    size_t n = 0;
-    if (checked(cfg, auv_config_vec3s(cfg, "pool.bins", bins, AUV_POOL_MAX_BINS, &n), err, errlen)) return -1;
-    if (n > AUV_POOL_MAX_BINS)
-        return fail(err, errlen, "pool.bins (%s) has %zu bins, at most %d are supported", where(cfg, "pool.bins"), n,
-                    AUV_POOL_MAX_BINS);
+    size_t n = auv_config_read_vec3s(&r, "pool.bins", bins, AUV_POOL_MAX_BINS, 0);
+    CHECK();
     pool->n_bins = n;
     for (size_t i = 0; i < n; i++) {
         auv_pool_bin *b = &pool->bins[i];
@@ -100,24 +70,22 @@ int auv_pool_from_config(const auv_config *cfg, auv_pool *pool, char *err, size_
         b->width = width;
         b->border = border;
         if (!auv_pool_over_floor(pool, b->center))
-            return fail(err, errlen, "pool.bins (%s): bin %zu at [%g, %g] is outside the pool", where(cfg, "pool.bins"),
-                        i, b->center[0], b->center[1]);
+            auv_config_reader_fail(&r, "pool.bins", "bin %zu at [%g, %g] is outside the pool", i, b->center[0],
+                                   b->center[1]);
+        CHECK();
     }
 
-    if (checked(cfg, auv_config_vec3(cfg, "pool.pinger", pool->pinger, pool->pinger), err, errlen)) return -1;
+    auv_config_read_vec3(&r, "pool.pinger", pool->pinger, pool->pinger);
+    CHECK();
     if (!auv_pool_over_floor(pool, pool->pinger) || pool->pinger[2] > 0 || pool->pinger[2] < -pool->depth)
-        return fail(err, errlen, "pool.pinger (%s) at [%g, %g, %g] is outside the water", where(cfg, "pool.pinger"),
-                    pool->pinger[0], pool->pinger[1], pool->pinger[2]);
-    if (read_positive(cfg, "pool.pinger_period", &pool->pinger_period, err, errlen)) return -1;
-    if (read_positive(cfg, "pool.pinger_frequency", &pool->pinger_frequency, err, errlen)) return -1;
+        auv_config_reader_fail(&r, "pool.pinger", "at [%g, %g, %g] is outside the water", pool->pinger[0],
+                               pool->pinger[1], pool->pinger[2]);
+    pool->pinger_period = auv_config_read_positive(&r, "pool.pinger_period", pool->pinger_period);
+    pool->pinger_frequency = auv_config_read_positive(&r, "pool.pinger_frequency", pool->pinger_frequency);
 
-    n = 0;
-    if (checked(cfg, auv_config_vec3s(cfg, "pool.drop_targets", pool->targets, AUV_POOL_MAX_TARGETS, &n), err,
-                errlen))
-        return -1;
-    if (n > AUV_POOL_MAX_TARGETS)
-        return fail(err, errlen, "pool.drop_targets (%s) has %zu targets, at most %d are supported",
-                    where(cfg, "pool.drop_targets"), n, AUV_POOL_MAX_TARGETS);
+    n = auv_config_read_vec3s(&r, "pool.drop_targets", pool->targets, AUV_POOL_MAX_TARGETS, 0);
+    CHECK();
+#undef CHECK
     if (n == 0 && !auv_config_has(cfg, "pool.drop_targets")) {
         for (size_t i = 0; i < pool->n_bins; i++) {
             pool->targets[i][0] = pool->bins[i].center[0];

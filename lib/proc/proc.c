@@ -38,6 +38,7 @@ struct auv_proc {
     char name[64];
     lcm_t *lcm;
     auv_config *config;
+    auv_config_reader reader; /* the getters below: every mistyped key logged */
     char **args;
     int n_args;
     fd_watch fds[MAX_FDS];
@@ -74,6 +75,14 @@ static void usage(const auv_proc_spec *spec, FILE *out)
             "  --help                 this text\n%s",
             spec->name, spec->positional ? " [args...]" : "", spec->summary ? spec->summary : "", spec->name,
             spec->options_help ? spec->options_help : "");
+}
+
+/* The process's configuration reader reports every mistyped key in the error log
+ * (the process goes on with the default). */
+static void report_config(void *user, const char *key, const char *message)
+{
+    (void)user;
+    auv_error(key, "%s", message);
 }
 
 auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *status)
@@ -156,6 +165,8 @@ auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *
         *status = 78;
         goto fail;
     }
+    auv_config_reader_init(&p->reader, p->config);
+    p->reader.report = report_config;
 
     if (!lcm_url || !*lcm_url) lcm_url = getenv("LCM_DEFAULT_URL");
     if (!lcm_url || !*lcm_url) lcm_url = "udpm://239.255.76.67:7667?ttl=0";
@@ -224,35 +235,18 @@ char **auv_proc_args(const auv_proc *p, int *argc)
     return p->args;
 }
 
-static void report_config(auv_proc *p, int rc, const char *key)
-{
-    if (rc == AUV_CONFIG_TYPE) auv_error(key, "%s", auv_config_error(p->config));
-}
-
-double auv_proc_real(auv_proc *p, const char *key, double def)
-{
-    double v;
-    report_config(p, auv_config_real(p->config, key, def, &v), key);
-    return v;
-}
+double auv_proc_real(auv_proc *p, const char *key, double def) { return auv_config_read_real(&p->reader, key, def); }
 
 const char *auv_proc_string(auv_proc *p, const char *key, const char *def)
 {
-    const char *v;
-    report_config(p, auv_config_string(p->config, key, def, &v), key);
-    return v;
+    return auv_config_read_string(&p->reader, key, def);
 }
 
-bool auv_proc_bool(auv_proc *p, const char *key, bool def)
-{
-    bool v;
-    report_config(p, auv_config_bool(p->config, key, def, &v), key);
-    return v;
-}
+bool auv_proc_bool(auv_proc *p, const char *key, bool def) { return auv_config_read_bool(&p->reader, key, def); }
 
 void auv_proc_vec3(auv_proc *p, const char *key, const double def[3], double out[3])
 {
-    report_config(p, auv_config_vec3(p->config, key, def, out), key);
+    auv_config_read_vec3(&p->reader, key, def, out);
 }
 
 int auv_proc_watch_fd(auv_proc *p, int fd, short events, auv_proc_fd_fn fn, void *user)

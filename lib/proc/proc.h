@@ -63,7 +63,8 @@ const auv_config *auv_proc_config(const auv_proc *p);
 char **auv_proc_args(const auv_proc *p, int *argc);
 
 /* Configuration getters for "<section>.<key>" that report a mistyped value in the
- * error log (with the key and where it was defined) and give the default. */
+ * error log (with the key and where it was defined) and give the default (the
+ * process's auv_config_reader, with a report that logs every error). */
 double auv_proc_real(auv_proc *p, const char *key, double def);
 const char *auv_proc_string(auv_proc *p, const char *key, const char *def);
 bool auv_proc_bool(auv_proc *p, const char *key, bool def);

@@ -4,34 +4,31 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "settings.h"
 
 int sim_acoustics_init(sim_acoustics *a, const auv_config *cfg, const auv_pool *pool, uint32_t seed, char *err,
                        size_t errlen)
 {
     memset(a, 0, sizeof *a);
-    sim_settings s;
-    sim_settings_init(&s, cfg);
-    size_t n = 0;
-    int rc = auv_config_vec3s(cfg, "acoustics.hydrophones", a->position, ACOUSTICS_MAX_HYDROPHONES, &n);
-    if (rc == AUV_CONFIG_TYPE) sim_settings_fail(&s, "%s", auv_config_error(cfg));
-    if (rc == AUV_CONFIG_MISSING) {
+    auv_config_reader s;
+    auv_config_reader_init(&s, cfg);
+    size_t n = auv_config_read_vec3s(&s, "acoustics.hydrophones", a->position, ACOUSTICS_MAX_HYDROPHONES, 0);
+    if (!auv_config_has(cfg, "acoustics.hydrophones")) {
         /* No array configured: a 0.15 m square one under the vehicle's centre. */
         static const double square[4][3] = {{0.075, 0.075, -0.2}, {-0.075, 0.075, -0.2},
                                             {-0.075, -0.075, -0.2}, {0.075, -0.075, -0.2}};
         memcpy(a->position, square, sizeof square);
         n = 4;
     }
-    if (n < 2 || n > ACOUSTICS_MAX_HYDROPHONES)
-        sim_settings_fail(&s, "acoustics.hydrophones has %zu hydrophones, expected 2 to %d", n,
-                          ACOUSTICS_MAX_HYDROPHONES);
+    if (n < 2 && auv_config_reader_ok(&s))
+        auv_config_reader_fail(&s, "acoustics.hydrophones", "has %zu hydrophones, expected 2 to %d", n,
+                               ACOUSTICS_MAX_HYDROPHONES);
     a->n = (int)n;
-    a->speed_of_sound = sim_real_in(&s, "acoustics.speed_of_sound", pool->sound_speed, 1000, 2000);
-    a->timing_noise = sim_real_in(&s, "sim.acoustics_noise", 1e-6, 0, 1e-2);
-    a->dropout = sim_real_in(&s, "sim.acoustics_dropout", 0.02, 0, 1);
-    a->max_range = sim_real_in(&s, "sim.acoustics_max_range", 100, 0.1, 10000);
-    a->next_ping = sim_real_in(&s, "sim.pinger_phase", 0.5, 0, 3600);
-    if (sim_settings_status(&s, err, errlen)) return -1;
+    a->speed_of_sound = auv_config_read_real_in(&s, "acoustics.speed_of_sound", pool->sound_speed, 1000, 2000);
+    a->timing_noise = auv_config_read_real_in(&s, "sim.acoustics_noise", 1e-6, 0, 1e-2);
+    a->dropout = auv_config_read_real_in(&s, "sim.acoustics_dropout", 0.02, 0, 1);
+    a->max_range = auv_config_read_real_in(&s, "sim.acoustics_max_range", 100, 0.1, 10000);
+    a->next_ping = auv_config_read_real_in(&s, "sim.pinger_phase", 0.5, 0, 3600);
+    if (auv_config_reader_status(&s, err, errlen)) return -1;
     if (sim_pty_open(&a->pty, "acoustics", err, errlen)) return -1;
     a->noise = sim_noise_new(seed, "acoustics");
     return 0;

@@ -3,21 +3,20 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "settings.h"
 
 int sim_altimeter_init(sim_altimeter *a, const auv_config *cfg, uint32_t seed, char *err, size_t errlen)
 {
     memset(a, 0, sizeof *a);
-    sim_settings s;
-    sim_settings_init(&s, cfg);
-    a->period = 1.0 / sim_real_in(&s, "sim.altimeter_rate", 10, 0.1, 100);
+    auv_config_reader s;
+    auv_config_reader_init(&s, cfg);
+    a->period = 1.0 / auv_config_read_real_in(&s, "sim.altimeter_rate", 10, 0.1, 100);
     const double offset[3] = {0, 0, -0.1};
-    sim_vec3(&s, "sim.altimeter_offset", offset, a->offset);
-    a->noise_sigma = sim_real_in(&s, "sim.altimeter_noise", 0.005, 0, 1);
-    a->spike = sim_real_in(&s, "sim.altimeter_spike", 0.01, 0, 1);
-    a->no_echo = sim_real_in(&s, "sim.altimeter_no_echo", 0.005, 0, 1);
-    a->max_range = sim_real_in(&s, "sim.altimeter_max_range", 50, 0.1, 999);
-    if (sim_settings_status(&s, err, errlen)) return -1;
+    auv_config_read_vec3(&s, "sim.altimeter_offset", offset, a->offset);
+    a->noise_sigma = auv_config_read_real_in(&s, "sim.altimeter_noise", 0.005, 0, 1);
+    a->spike = auv_config_read_real_in(&s, "sim.altimeter_spike", 0.01, 0, 1);
+    a->no_echo = auv_config_read_real_in(&s, "sim.altimeter_no_echo", 0.005, 0, 1);
+    a->max_range = auv_config_read_real_in(&s, "sim.altimeter_max_range", 50, 0.1, 999);
+    if (auv_config_reader_status(&s, err, errlen)) return -1;
     if (sim_pty_open(&a->pty, "altimeter", err, errlen)) return -1;
     a->noise = sim_noise_new(seed, "altimeter");
     return 0;

@@ -11,7 +11,6 @@
 #include <unistd.h>
 
 #include "log/log.h"
-#include "settings.h"
 
 int sim_dac_init(sim_dac *d, const auv_config *cfg, uint32_t seed, int previous_port, char *err, size_t errlen)
 {
@@ -20,18 +19,18 @@ int sim_dac_init(sim_dac *d, const auv_config *cfg, uint32_t seed, int previous_
     for (int i = 0; i < SIM_DAC_MAX_CLIENTS; i++) d->clients[i] = -1;
     if (auv_dac_map_load(&d->layout, cfg, err, errlen)) return -1;
     const auv_dac_map *m = &d->layout;
-    sim_settings s;
-    sim_settings_init(&s, cfg);
-    d->port = (int)sim_real_in(&s, "sim.modbus_port", 0, 0, 65535);
-    d->pressure_channel = (int)sim_real_in(&s, "depth.channel", 13, 0, m->n_inputs - 1);
-    d->depth_a = sim_real(&s, "depth.a", 0.4);
-    d->depth_b = sim_real(&s, "depth.b", 5.0);
-    if (!(fabs(d->depth_b) > 1e-9)) sim_settings_fail(&s, "depth.b is 0: no voltage gives a depth");
-    d->pressure_noise = sim_real_in(&s, "sim.pressure_noise", 0.001, 0, 1);
-    d->supply_voltage = sim_real_in(&s, "sim.supply_voltage", sim_real(&s, "propulsion.supply_voltage", 33), 0, 600);
-    d->supply_noise = sim_real_in(&s, "sim.supply_noise", 0.05, 0, 10);
-    d->dropper_output = (int)sim_real_in(&s, "dropper.output", 0, 0, m->n_coils - 1);
-    if (sim_settings_status(&s, err, errlen)) return -1;
+    auv_config_reader s;
+    auv_config_reader_init(&s, cfg);
+    d->port = (int)auv_config_read_real_in(&s, "sim.modbus_port", 0, 0, 65535);
+    d->pressure_channel = (int)auv_config_read_real_in(&s, "depth.channel", 13, 0, m->n_inputs - 1);
+    d->depth_a = auv_config_read_real(&s, "depth.a", 0.4);
+    d->depth_b = auv_config_read_real(&s, "depth.b", 5.0);
+    if (!(fabs(d->depth_b) > 1e-9)) auv_config_reader_fail(&s, "depth.b", "0: no voltage gives a depth");
+    d->pressure_noise = auv_config_read_real_in(&s, "sim.pressure_noise", 0.001, 0, 1);
+    d->supply_voltage = auv_config_read_real_in(&s, "sim.supply_voltage", auv_config_read_real(&s, "propulsion.supply_voltage", 33), 0, 600);
+    d->supply_noise = auv_config_read_real_in(&s, "sim.supply_noise", 0.05, 0, 10);
+    d->dropper_output = (int)auv_config_read_real_in(&s, "dropper.output", 0, 0, m->n_coils - 1);
+    if (auv_config_reader_status(&s, err, errlen)) return -1;
 
     /* A simulator restarted in the same run takes its predecessor's port back when it can,
      * so the dac process reconnects to it without a new configuration. */

@@ -8,7 +8,6 @@
 
 #include "log/log.h"
 #include "pd0/pd0.h"
-#include "settings.h"
 
 static int parse_coord(const char *s)
 {
@@ -22,28 +21,28 @@ static int parse_coord(const char *s)
 int sim_dvl_init(sim_dvl *d, const auv_config *cfg, uint32_t seed, char *err, size_t errlen)
 {
     memset(d, 0, sizeof *d);
-    sim_settings s;
-    sim_settings_init(&s, cfg);
-    d->period = 1.0 / sim_real_in(&s, "sim.dvl_rate", 8.0, 0.1, 100);
-    const char *coord = sim_string(&s, "sim.dvl_coord", "instrument");
+    auv_config_reader s;
+    auv_config_reader_init(&s, cfg);
+    d->period = 1.0 / auv_config_read_real_in(&s, "sim.dvl_rate", 8.0, 0.1, 100);
+    const char *coord = auv_config_read_string(&s, "sim.dvl_coord", "instrument");
     d->coord = parse_coord(coord);
     if (d->coord < 0 || d->coord == PD0_COORD_BEAM)
-        sim_settings_fail(&s, "sim.dvl_coord is \"%s\", expected \"instrument\", \"ship\" or \"earth\"", coord);
-    d->beam_angle_deg = (int)sim_real(&s, "sim.dvl_beam_angle", 20);
+        auv_config_reader_fail(&s, "sim.dvl_coord", "\"%s\", expected \"instrument\", \"ship\" or \"earth\"", coord);
+    d->beam_angle_deg = (int)auv_config_read_real(&s, "sim.dvl_beam_angle", 20);
     if (d->beam_angle_deg != 15 && d->beam_angle_deg != 20 && d->beam_angle_deg != 30)
-        sim_settings_fail(&s, "sim.dvl_beam_angle is %d, expected 15, 20 or 30 degrees", d->beam_angle_deg);
-    d->zero_heading = sim_real(&s, "dvl.zero_heading", 0);
-    d->angle_to_forward = sim_real(&s, "dvl.angle_to_forward", 0);
+        auv_config_reader_fail(&s, "sim.dvl_beam_angle", "%d, expected 15, 20 or 30 degrees", d->beam_angle_deg);
+    d->zero_heading = auv_config_read_real(&s, "dvl.zero_heading", 0);
+    d->angle_to_forward = auv_config_read_real(&s, "dvl.angle_to_forward", 0);
     const double zero[3] = {0, 0, 0};
-    sim_vec3(&s, "dvl.offset_from_center", zero, d->offset);
-    d->velocity_noise = sim_real_in(&s, "sim.dvl_velocity_noise", 0.003, 0, 1);
-    d->range_noise = sim_real_in(&s, "sim.dvl_range_noise", 0.01, 0, 1);
-    d->heading_noise = sim_real_in(&s, "sim.dvl_heading_noise", 0.002, 0, 1);
-    d->dropout = sim_real_in(&s, "sim.dvl_dropout", 0.01, 0, 1);
-    d->beam_dropout = sim_real_in(&s, "sim.dvl_beam_dropout", 0.02, 0, 1);
-    d->min_range = sim_real_in(&s, "sim.dvl_min_range", 0.5, 0, 1000);
-    d->max_range = sim_real_in(&s, "sim.dvl_max_range", 30, 0, 1000);
-    if (sim_settings_status(&s, err, errlen)) return -1;
+    auv_config_read_vec3(&s, "dvl.offset_from_center", zero, d->offset);
+    d->velocity_noise = auv_config_read_real_in(&s, "sim.dvl_velocity_noise", 0.003, 0, 1);
+    d->range_noise = auv_config_read_real_in(&s, "sim.dvl_range_noise", 0.01, 0, 1);
+    d->heading_noise = auv_config_read_real_in(&s, "sim.dvl_heading_noise", 0.002, 0, 1);
+    d->dropout = auv_config_read_real_in(&s, "sim.dvl_dropout", 0.01, 0, 1);
+    d->beam_dropout = auv_config_read_real_in(&s, "sim.dvl_beam_dropout", 0.02, 0, 1);
+    d->min_range = auv_config_read_real_in(&s, "sim.dvl_min_range", 0.5, 0, 1000);
+    d->max_range = auv_config_read_real_in(&s, "sim.dvl_max_range", 30, 0, 1000);
+    if (auv_config_reader_status(&s, err, errlen)) return -1;
     if (sim_pty_open(&d->pty, "dvl", err, errlen)) return -1;
     d->noise = sim_noise_new(seed, "dvl");
     d->digest = 0xcbf29ce484222325ull;

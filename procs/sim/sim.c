@@ -7,7 +7,6 @@
 #include "auv_camera_cmd_t.h"
 #include "clock/clock.h"
 #include "log/log.h"
-#include "settings.h"
 #include "truth.h"
 
 static void add_device(sim_ctx *s, const char *section, const char *key, const char *value, const char *link)
@@ -55,12 +54,12 @@ int sim_setup(sim_ctx *s, auv_proc *p)
     char err[512];
     const auv_config *cfg = auv_proc_config(p);
     s->proc = p;
-    sim_settings set;
-    sim_settings_init(&set, cfg);
-    s->seed = (uint32_t)sim_real_in(&set, "sim.seed", 1, 0, 4294967295.0);
-    s->truth_period = 1.0 / sim_real_in(&set, "sim.truth_rate", 50, 0.1, 1000);
-    s->max_lag = sim_real_in(&set, "sim.max_lag", 30.0, 0.01, 3600);
-    if (sim_settings_status(&set, err, sizeof err)) {
+    auv_config_reader set;
+    auv_config_reader_init(&set, cfg);
+    s->seed = (uint32_t)auv_config_read_real_in(&set, "sim.seed", 1, 0, 4294967295.0);
+    s->truth_period = 1.0 / auv_config_read_real_in(&set, "sim.truth_rate", 50, 0.1, 1000);
+    s->max_lag = auv_config_read_real_in(&set, "sim.max_lag", 30.0, 0.01, 3600);
+    if (auv_config_reader_status(&set, err, sizeof err)) {
         auv_error("config", "%s", err);
         return -1;
     }

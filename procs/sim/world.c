@@ -4,7 +4,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "settings.h"
 
 int sim_world_load(sim_world *w, const auv_config *cfg, char *err, size_t errlen)
 {
@@ -14,27 +13,27 @@ int sim_world_load(sim_world *w, const auv_config *cfg, char *err, size_t errlen
     if (auv_dynamics_load(&w->dynamics, cfg, err, errlen)) return -1;
     if (auv_thrusters_load(&w->thrusters, cfg, err, errlen)) return -1;
 
-    sim_settings s;
-    sim_settings_init(&s, cfg);
+    auv_config_reader s;
+    auv_config_reader_init(&s, cfg);
     double start[3] = {0, 0, 0};
-    sim_vec3(&s, "dvl.start_pos", start, start);
-    sim_vec3(&s, "sim.start_position", start, w->body.position);
-    w->body.heading = auv_dynamics_wrap_angle(sim_real(&s, "sim.start_heading", 0));
+    auv_config_read_vec3(&s, "dvl.start_pos", start, start);
+    auv_config_read_vec3(&s, "sim.start_position", start, w->body.position);
+    w->body.heading = auv_dynamics_wrap_angle(auv_config_read_real(&s, "sim.start_heading", 0));
     /* A vehicle already moving (body frame), for tests of the devices' geometry. */
     double nu[3];
-    sim_vec3(&s, "sim.start_velocity", (const double[3]){0, 0, 0}, nu);
+    auv_config_read_vec3(&s, "sim.start_velocity", (const double[3]){0, 0, 0}, nu);
     memcpy(w->body.nu, nu, sizeof nu);
-    w->body.nu[3] = sim_real(&s, "sim.start_yaw_rate", 0);
+    w->body.nu[3] = auv_config_read_real(&s, "sim.start_yaw_rate", 0);
     if (w->body.position[2] > 0 || w->body.position[2] < -w->pool.depth ||
         !auv_pool_over_floor(&w->pool, w->body.position))
-        sim_settings_fail(&s, "sim.start_position [%g, %g, %g] is not in the pool's water", w->body.position[0],
-                          w->body.position[1], w->body.position[2]);
-    w->markers_loaded = (int)sim_real_in(&s, "dropper.markers", 2, 0, SIM_MAX_MARKERS);
+        auv_config_reader_fail(&s, "sim.start_position", "[%g, %g, %g] is not in the pool's water",
+                               w->body.position[0], w->body.position[1], w->body.position[2]);
+    w->markers_loaded = (int)auv_config_read_real_in(&s, "dropper.markers", 2, 0, SIM_MAX_MARKERS);
     const double offset[3] = {0, 0, -0.15};
-    sim_vec3(&s, "sim.dropper_offset", offset, w->dropper_offset);
-    w->marker_sink_speed = sim_real_in(&s, "sim.marker_sink_speed", 0.5, 0.01, 100);
-    w->marker_drag_time = sim_real_in(&s, "sim.marker_drag_time", 0.3, 0.001, 100);
-    return sim_settings_status(&s, err, errlen);
+    auv_config_read_vec3(&s, "sim.dropper_offset", offset, w->dropper_offset);
+    w->marker_sink_speed = auv_config_read_real_in(&s, "sim.marker_sink_speed", 0.5, 0.01, 100);
+    w->marker_drag_time = auv_config_read_real_in(&s, "sim.marker_drag_time", 0.3, 0.001, 100);
+    return auv_config_reader_status(&s, err, errlen);
 }
 
 void sim_world_set_outputs(sim_world *w, const double *volts_by_channel, size_t n_channels)

@@ -1,5 +1,6 @@
 /* lib/config: evaluation of configuration files (includes, sections,
- * section.key, constants, overrides), typed getters and their errors. */
+ * section.key, constants, overrides), typed getters and their errors, and the
+ * reader modules use (ranges, lists, required keys, the first error kept). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -268,10 +269,97 @@ static void test_no_side_effects(void **state)
     assert_non_null(strstr(err, "t.conf:2:7: error: 'this' is only defined inside a method"));
 }
 
+static int reports;
+static char last_report_key[64];
+
+static void count_report(void *user, const char *key, const char *message)
+{
+    (void)user;
+    (void)message;
+    reports++;
+    snprintf(last_report_key, sizeof last_report_key, "%s", key);
+}
+
+static void test_reader_ranges_lists_and_first_error(void **state)
+{
+    (void)state;
+    char err[512] = "";
+    auv_config *cfg = load("a {\nrate = 500;\ncount = 2.5;\nname = \"x\";\nv = [1, 2, 3];\n"
+                           "l = {1, 2};\nvs = {[1, 0, 0], [0, 1, 0]};\nok = 7;\nneg = -1;\n}\n",
+                           err, sizeof err);
+    assert_non_null(cfg);
+    auv_config_reader r;
+    auv_config_reader_init(&r, cfg);
+    /* Good values and defaults leave no error. */
+    assert_true(auv_config_read_real_in(&r, "a.ok", 1, 0, 10) == 7);
+    assert_int_equal(auv_config_read_int(&r, "a.ok", 1, 0, 10), 7);
+    assert_true(auv_config_read_real_in(&r, "a.none", 3, 0, 10) == 3);
+    assert_true(auv_config_read_positive(&r, "a.ok", 1) == 7);
+    double three[3] = {0, 0, 0}, list[4] = {9, 9, 9, 9};
+    assert_int_equal(auv_config_read_reals(&r, "a.v", three, 3, 3), 3); /* a vector for three reals */
+    assert_true(three[2] == 3);
+    assert_int_equal(auv_config_read_reals(&r, "a.l", list, 4, 0), 2);
+    assert_int_equal(auv_config_read_reals(&r, "a.none", list, 4, 4), 0);
+    assert_true(list[2] == 9); /* missing: untouched */
+    double vs[4][3];
+    assert_int_equal(auv_config_read_vec3s(&r, "a.vs", vs, 4, 2), 2);
+    assert_true(auv_config_require(&r, "a.ok", "docs/x.md"));
+    assert_true(auv_config_reader_ok(&r));
+    assert_int_equal(auv_config_reader_status(&r, err, sizeof err), 0);
+
+    /* Errors: each gives the default and names the key and where it was set; the first is kept. */
+    r.report = count_report;
+    reports = 0;
+    assert_true(auv_config_read_real_in(&r, "a.rate", 8, 0.1, 100) == 8);
+    assert_int_equal(auv_config_reader_status(&r, err, sizeof err), -1);
+    assert_string_equal(err, "a.rate (t.conf:2): 500 is outside 0.1 to 100");
+    assert_int_equal(auv_config_read_int(&r, "a.count", 4, 0, 10), 4);
+    assert_true(auv_config_read_positive(&r, "a.neg", 2) == 2);
+    assert_true(auv_config_read_real(&r, "a.name", 1) == 1);
+    assert_int_equal(auv_config_read_reals(&r, "a.l", list, 4, 3), 0);
+    assert_int_equal(auv_config_read_vec3s(&r, "a.vs", vs, 1, 0), 0);
+    assert_false(auv_config_require(&r, "a.missing", "docs/x.md"));
+    auv_config_reader_fail(&r, "a.undefined", "of my own");
+    assert_int_equal(reports, 8);
+    assert_string_equal(last_report_key, "a.undefined");
+    auv_config_reader_status(&r, err, sizeof err);
+    assert_string_equal(err, "a.rate (t.conf:2): 500 is outside 0.1 to 100");
+
+    /* Each message on its own, as the first. */
+    static const struct {
+        int which;
+        const char *message;
+    } cases[] = {
+        {0, "a.count (t.conf:3): 2.5 is not a whole number from 0 to 10"},
+        {1, "a.neg (t.conf:9): -1 is not a positive number"},
+        {2, "a.name (t.conf:4) is a string, expected a real"},
+        {3, "a.l (t.conf:6): has 2 values, expected 3"},
+        {4, "a.vs (t.conf:7): has 2 vectors, at most 1 are supported"},
+        {5, "a.missing: missing (docs/x.md)"},
+        {6, "a.undefined (default): of my own"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        auv_config_reader_init(&r, cfg);
+        switch (cases[i].which) {
+        case 0: auv_config_read_int(&r, "a.count", 4, 0, 10); break;
+        case 1: auv_config_read_positive(&r, "a.neg", 2); break;
+        case 2: auv_config_read_real(&r, "a.name", 1); break;
+        case 3: auv_config_read_reals(&r, "a.l", list, 4, 3); break;
+        case 4: auv_config_read_vec3s(&r, "a.vs", vs, 1, 0); break;
+        case 5: auv_config_require(&r, "a.missing", "docs/x.md"); break;
+        default: auv_config_reader_fail(&r, "a.undefined", "of my own"); break;
+        }
+        auv_config_reader_status(&r, err, sizeof err);
+        assert_string_equal(err, cases[i].message);
+    }
+    auv_config_free(cfg);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_example_configuration_loads),
+        cmocka_unit_test(test_reader_ranges_lists_and_first_error),
         cmocka_unit_test(test_missing_and_mistyped_keys),
         cmocka_unit_test(test_expressions_and_references),
         cmocka_unit_test(test_errors_name_line_and_column),
