@@ -1,9 +1,11 @@
-/* Teledyne RDI PD0 ensembles: framing and decoding, as pure functions.
+/* Teledyne RDI PD0 ensembles: framing, decoding and encoding, as pure functions.
  *
- * Bytes in, records and a count of bytes consumed out; no I/O, no globals.
- * Framing (pd0_frame_find: find the 7F 7F header, check the length, the
- * data-type offsets and the checksum) is apart from decoding (pd0_decode: the
+ * Bytes in, records and a count of bytes consumed out (and the reverse); no I/O,
+ * no globals. Framing (pd0_frame_find: find the 7F 7F header, check the length,
+ * the data-type offsets and the checksum) is apart from decoding (pd0_decode: the
  * fixed leader, variable leader and bottom track of one framed ensemble).
+ * Encoding (pd0_encode) writes the ensemble a Workhorse emits in bottom-track
+ * mode; the simulator's DVL uses it, and the tests round-trip through both.
  * The byte layout is described in docs/protocols/pd0.md.
  */
 #ifndef AUV_PD0_H
@@ -13,7 +15,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "frame/frame.h"
+#include "framing/framing.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -24,13 +26,13 @@ extern "C" {
 /* More data types than this in one header is taken for a false sync. */
 #define PD0_MAX_DATA_TYPES 64
 
-/* Scans buf for the next ensemble (an auv_frame_fn). On AUV_FRAME_OK the
+/* Scans buf for the next ensemble (an auv_framing_fn). On AUV_FRAMING_OK the
  * ensemble is buf[start, start + length), checksum included. On
- * AUV_FRAME_BAD_CHECKSUM and AUV_FRAME_BAD_RECORD (7F 7F followed by an
+ * AUV_FRAMING_BAD_CHECKSUM and AUV_FRAMING_BAD_RECORD (7F 7F followed by an
  * impossible header: a false sync), consumed stops one byte past the
  * candidate's start, so a real ensemble that begins inside a corrupt one is
  * still found. */
-auv_frame pd0_frame_find(const uint8_t *buf, size_t len);
+auv_framing_result pd0_frame_find(const uint8_t *buf, size_t len);
 
 /* The checksum PD0 carries: the sum of every byte before it, modulo 65536. */
 uint16_t pd0_checksum(const uint8_t *buf, size_t len);
@@ -95,6 +97,43 @@ int pd0_decode(const uint8_t *ens, size_t len, pd0_ensemble *out);
 bool pd0_bottom_lock(const pd0_ensemble *e);
 
 const char *pd0_coord_name(int coord); /* "beam", "instrument", "ship", "earth" or "unknown" */
+
+/* The DVL's velocity over ground in its own frame (x forward, beam 3 for an RDI;
+ * y left; z up) from the bottom-track solution: the negative of the bottom's
+ * velocity relative to the instrument. Beam coordinates use the beam angle and
+ * pattern of the fixed leader, with a 3-beam solution when one beam is missing;
+ * instrument coordinates are taken as ship coordinates (heading alignment 0);
+ * earth coordinates are turned back by the compass heading. False without lock. */
+bool pd0_velocity_over_ground(const pd0_ensemble *e, double v_dvl[3]);
+
+/* The encoder's ensemble: header and three data types (fixed leader, variable
+ * leader, bottom track) and the checksum. */
+enum { PD0_ENCODED_BYTES = 6 + 3 * 2 + 59 + 65 + 81 + 2 };
+
+/* What pd0_encode writes into one ensemble. */
+typedef struct {
+    uint32_t ensemble;        /* ensemble number, 24 bits: the MSB byte goes into the variable leader */
+    int coord;                /* enum pd0_coord of the bottom-track velocities */
+    bool looking_up;          /* transducer orientation flag in the system configuration */
+    int beam_angle_deg;       /* 15, 20 or 30 */
+    double heading_deg;       /* compass, [0, 360) */
+    double pitch_deg, roll_deg;
+    double temperature_c;
+    double salinity_ppt;
+    double sound_speed;       /* m/s */
+    double transducer_depth;  /* metres */
+    /* RTC of the ensemble */
+    int year, month, day, hour, minute, second, hundredths;
+    bool has_bottom_track;
+    double bt_velocity[4];    /* m/s in the frame of coord (beam 4: error velocity outside beam coordinates) */
+    bool bt_valid[4];         /* false: written as RDI's "no data" (-32768) */
+    double bt_range[4];       /* metres along the vertical, 0 where the beam found no bottom */
+} pd0_encode_input;
+
+/* Writes one ensemble into out (at least PD0_ENCODED_BYTES). Returns the number
+ * of bytes written, 0 when cap is too small. Values outside a field's range are
+ * clamped to it. */
+size_t pd0_encode(const pd0_encode_input *e, uint8_t *out, size_t cap);
 
 #ifdef __cplusplus
 }

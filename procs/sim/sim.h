@@ -8,7 +8,7 @@
 
 #include "acoustics_device.h"
 #include "altimeter_device.h"
-#include "cameras.h"
+#include "rendered_cameras.h"
 #include "dac_server.h"
 #include "devices_file.h"
 #include "dvl_device.h"
@@ -34,6 +34,7 @@ typedef struct sim_ctx {
     sim_device_entry devices[8];
     size_t n_devices;
     sim_faults faults;
+    void *fault_sub;            /* auv_sim_fault_t_subscription_t */
 } sim_ctx;
 
 /* Builds everything from the process's configuration and writes the devices
