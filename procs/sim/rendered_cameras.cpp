@@ -1,5 +1,8 @@
 #include "rendered_cameras.h"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
@@ -137,6 +140,13 @@ void sim_cameras::run()
     /* Drawing frames is the simulator's heavy work and stands for no computer of the
      * vehicle's: this thread alone yields (Linux nices a thread), so that the devices
      * it plays (the DAC module's Modbus answers, the serial lines) keep their pace. */
+    /* A simulator started in SCHED_FIFO (realtime.sim, so that the world keeps its pace on a
+     * loaded machine) passes that on to its threads: this one goes back to the ordinary
+     * class first, where nice counts. */
+    sched_param normal{};
+    normal.sched_priority = 0;
+    if (pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal) != 0)
+        auv_warn("sim", "cannot put the camera thread back in the ordinary scheduling class");
     if (setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), kRenderNice) != 0)
         auv_warn("sim", "cannot lower the camera thread's priority: %s", std::strerror(errno));
     std::unique_lock<std::mutex> lock(mutex);

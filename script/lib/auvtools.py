@@ -36,6 +36,38 @@ def logger_env(env):
     return out
 
 
+def priority_setter(nice=0, realtime=0, who='auv-run'):
+    """A preexec_fn for subprocess.Popen that gives the child its priority before exec, or
+    None when it needs none: nice lowers it (1..19); realtime puts it in SCHED_FIFO at that
+    priority when the caller may (root or CAP_SYS_NICE), else the child runs as usual and
+    says so on its stdout. The supervisor starts its components with it, and so do the
+    tests that start the same processes themselves (docs/config/supervisor.md)."""
+    if not nice and not realtime:
+        return None
+
+    def set_priority():
+        if nice:
+            os.nice(nice)
+        if realtime:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(realtime))
+            except OSError as e:
+                os.write(1, b'%s: realtime priority %d refused (%s): running as usual\n' % (
+                    who.encode(), realtime, e.strerror.encode()))
+    return set_priority
+
+
+def last_error(path, n=2):
+    """The last lines of a component's output that say what went wrong (its error lines,
+    else its last lines), for the supervisor to print when the component fails to start."""
+    try:
+        lines = [l.rstrip() for l in open(path, errors='replace') if l.strip()]
+    except OSError:
+        return []
+    said = [l for l in lines if ' error' in l or 'error:' in l or l.startswith('config')]
+    return (said or lines)[-n:]
+
+
 class ConfigError(Exception):
     pass
 

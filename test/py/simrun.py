@@ -28,6 +28,17 @@ def read_devices(path):
     return out
 
 
+def sim_priority(config, sets):
+    """The simulator's priority as the supervisor would give it (realtime.sim), or None when
+    the configuration does not evaluate (a test of a bad one)."""
+    import auvtools  # on the path from conftest
+    try:
+        cfg, _ = auvtools.load_config(config, sets)
+    except auvtools.ConfigError:
+        return None
+    return auvtools.priority_setter(realtime=int(cfg.get('realtime.sim', 0)), who='test')
+
+
 class Sim:
     """auv-sim as a child process, stopped with SIGTERM by stop() (or on exit of a with block)."""
 
@@ -41,7 +52,8 @@ class Sim:
             argv += ['--set', s]
         argv += list(args)
         self.out = open(self.run_dir / 'sim.out', 'ab')
-        self.proc = subprocess.Popen(argv, env=env, stdout=self.out, stderr=subprocess.STDOUT)
+        self.proc = subprocess.Popen(argv, env=env, stdout=self.out, stderr=subprocess.STDOUT,
+                                     preexec_fn=sim_priority(config, sets))
         ready = self.run_dir / 'sim-devices.conf'
         deadline = time.monotonic() + 15
         # This process's file: a killed predecessor in the same run directory may have left one.

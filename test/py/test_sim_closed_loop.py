@@ -9,11 +9,13 @@ import time
 
 import pytest
 
-from simrun import SIM_CONF, Sim, Truth
+import auvtools  # on the path from conftest
+from simrun import SIM_CONF, Sim, Truth, load_config
 
 TARGET = (5.0, 3.0, -1.5)
 HEADING = math.pi / 2
 PROCS = ['dvl', 'depth', 'dac', 'propulsion']
+DEVICE_KEY = {'dac': 'dmm32'}  # the configuration's devices key of a process, where it differs
 # Every noise of the simulator stays on, the DVL's dropouts included (lib/nav bridges a
 # short dropout from the last locked sample, so it loses no distance).
 SETS = [s for s in os.environ.get('SIM_SETS', '').split(';') if s]
@@ -83,6 +85,7 @@ def test_waypoint_reached_and_held_at_warp(warp, bin_path, run_dir, proc_env, lc
         bin_path(p)
     clock = Clock(warp)
     env = dict(proc_env, AUV_WARP=str(warp), AUV_EPOCH_US=str(clock.epoch))
+    cfg = load_config()
     procs = []
     with Sim(bin_path('sim'), run_dir, env, sets=SETS) as sim:
         truth = Truth(lcm_url)
@@ -91,8 +94,11 @@ def test_waypoint_reached_and_held_at_warp(warp, bin_path, run_dir, proc_env, lc
         try:
             for p in PROCS:
                 out = open(run_dir / ('%s.out' % p), 'wb')
+                # As the supervisor starts them: the control path in SCHED_FIFO where it may.
+                prio = auvtools.priority_setter(realtime=int(cfg.get('realtime.' + DEVICE_KEY.get(p, p), 0)),
+                                                who='test')
                 procs.append((p, subprocess.Popen([bin_path(p), '--config', str(run_conf)], env=env, stdout=out,
-                                                  stderr=subprocess.STDOUT), out))
+                                                  stderr=subprocess.STDOUT, preexec_fn=prio), out))
             # Let the estimate settle (the DVL starts pinging, depth arrives) before asking.
             time.sleep(2.0 / warp + 0.5)
             for name, p, _ in procs:

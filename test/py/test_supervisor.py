@@ -147,3 +147,22 @@ def test_a_component_that_stops_heartbeating_is_restarted(tmp_path, lcm_url):
     assert p.returncode == 0, out
     assert 'depth (pid %d) stopped heartbeating: killing it' % victim in out
     assert 'restarts    depth 1' in out
+
+
+def test_a_component_that_fails_at_start_is_quoted(tmp_path, lcm_url):
+    """The supervisor prints what the component itself said, not only where to look: the
+    simulator refusing a configuration, and a mission that does not compile."""
+    base = [sys.executable, RUN, '--config', os.path.join(ROOT, 'config', 'sim.conf'), '--warp', '5', '--no-plot',
+            '--logs', str(tmp_path), '--lcm-url', lcm_url]
+    p = subprocess.run(base + ['--mission', os.path.join(ROOT, 'script', 'missions', 'demo.auv'), '--run', 'badsim',
+                               '--set', 'pool.bins=3'], capture_output=True, text=True, timeout=120)
+    assert p.returncode != 0
+    assert 'sim said:' in p.stdout and 'pool.bins (--set:1) is a real, expected a list of vectors' in p.stdout, \
+        p.stdout
+    bad = tmp_path / 'bad.auv'
+    bad.write_text('main() { queueBehavior(new Nowhere()); }\n')
+    p = subprocess.run(base + ['--mission', str(bad), '--run', 'badmission'], capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode != 0
+    said = [line for line in p.stdout.splitlines() if 'behavior said:' in line]
+    assert said and any('Nowhere' in line for line in said), p.stdout
