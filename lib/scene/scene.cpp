@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 
@@ -19,7 +20,10 @@ const cv::Vec3d kGrout(78, 82, 76);      // dark grout
 const cv::Vec3d kWhite(238, 238, 236);   // the bins' border
 const cv::Vec3d kBlack(22, 22, 24);      // the bins' interior
 const cv::Vec3d kWall(150, 150, 135);    // beyond the floor's edge
-const cv::Vec3d kWater(150, 125, 55);    // what the water scatters back
+const double kForwardShare = 0.3;        // of the particles' attenuation, the share that
+                                         // scatters light out of the beam for good (the rest
+                                         // scatters it forward, blurred)
+const double kForwardBlur = 0.012;       // that blur's sigma, share of the image's width
 const double kAbsorb[3] = {0.6, 0.8, 1.7};  // relative loss per channel: red goes first
 const double kCausticPeriod = 2.0;       // metres one caustic tile spans
 const int kCausticSize = 256;
@@ -67,10 +71,54 @@ cv::Matx33d floor_homography(const cv::Matx33d &K, const cv::Matx33d &R, const d
     return K * R.t() * A;
 }
 
+struct PaletteEntry {
+    Palette palette;
+    const char *name;
+    cv::Vec3d colour;  // BGR; MIXED draws each tile from the others
+};
+const PaletteEntry kPalettes[] = {
+    {Palette::WHITE, "white", {205, 200, 186}},
+    {Palette::PALE_BLUE, "pale_blue", {214, 196, 168}},
+    {Palette::CYAN, "cyan", {200, 186, 112}},
+    {Palette::GREY, "grey", {168, 168, 162}},
+    {Palette::MIXED, "mixed", {205, 200, 186}},
+};
+
+// A straight motion blur's kernel: a line of the given length through the centre.
+cv::Mat motion_kernel(double length, double angle)
+{
+    int n = std::max(3, int(std::ceil(length)) | 1);
+    cv::Mat k = cv::Mat::zeros(n, n, CV_32F);
+    double c = (n - 1) / 2.0, dx = std::cos(angle) * length / 2, dy = std::sin(angle) * length / 2;
+    cv::line(k, cv::Point(int(std::lround((c - dx) * 16)), int(std::lround((c - dy) * 16))),
+             cv::Point(int(std::lround((c + dx) * 16)), int(std::lround((c + dy) * 16))), cv::Scalar(1.0),
+             1, cv::LINE_AA, 4);
+    double sum = cv::sum(k)[0];
+    if (sum <= 0) return cv::Mat();
+    return k / sum;
+}
+
 }  // namespace
 
+bool palette_from_name(const char *name, Palette *out)
+{
+    for (const PaletteEntry &e : kPalettes)
+        if (name && std::string(name) == e.name) {
+            *out = e.palette;
+            return true;
+        }
+    return false;
+}
+
+const char *palette_name(Palette p)
+{
+    for (const PaletteEntry &e : kPalettes)
+        if (e.palette == p) return e.name;
+    return "white";
+}
+
 Renderer::Renderer(const auv_pool &pool, double resolution, uint32_t seed,
-                   const std::vector<Mark> &marks)
+                   const std::vector<Mark> &marks, Palette palette)
     : x0_(pool.min_corner[0]), y0_(pool.min_corner[1]), resolution_(resolution),
       floor_z_(-pool.depth)
 {
@@ -89,9 +137,13 @@ Renderer::Renderer(const auv_pool &pool, double resolution, uint32_t seed,
     for (int ty = 0; ty < ny; ty++)
         for (int tx = 0; tx < nx; tx++) {
             double shade = 1.0 + 0.05 * (2 * rng.uniform(0.0, 1.0) - 1);
+            cv::Vec3d colour = kTile;
+            for (const PaletteEntry &e : kPalettes)
+                if (e.palette == palette) colour = e.colour;
+            if (palette == Palette::MIXED) colour = kPalettes[rng.uniform(0, 4)].colour;
             cv::Rect r(cv::Point(texel(tx * tile), texel(ty * tile)),
                        cv::Point(texel((tx + 1) * tile), texel((ty + 1) * tile)));
-            texture_(r & cv::Rect(0, 0, W, H)).setTo(cv::Scalar(kTile * shade));
+            texture_(r & cv::Rect(0, 0, W, H)).setTo(cv::Scalar(colour * shade));
         }
     if (pool.grout_width > 0 && pool.tile_size > 0) {
         int g = std::max(1, texel(pool.grout_width));
@@ -153,7 +205,7 @@ cv::Mat Renderer::render(const auv_camera &cam, const double pos[3], double head
     auv_camera_pose(&cam, pos, heading, Rv, C);
     const cv::Matx33d R(Rv);
     // Working images kept from frame to frame (no page faults on every frame).
-    static thread_local cv::Mat floor, gain, haze, light, water, a, b, spread, boost;
+    static thread_local cv::Mat floor, gain, haze, light, water, a, b, spread, boost, fgain, forward;
 
     cv::Matx33d H = floor_homography(K, R, C, floor_z_, x0_ + 0.5 * resolution_,
                                      y0_ + 0.5 * resolution_, resolution_);
@@ -163,8 +215,10 @@ cv::Mat Renderer::render(const auv_camera &cam, const double pos[3], double head
     // Light and water on a coarse grid (they vary slowly), then spread over the
     // image: gain (x128) multiplies the floor, haze adds the water's own colour.
     const int gw = std::max(2, w / 8), gh = std::max(2, h / 8);
+    const bool turbid = look.turbidity > 0;
     gain.create(gh, gw, CV_8UC3);
     haze.create(gh, gw, CV_8UC3);
+    if (turbid) fgain.create(gh, gw, CV_8UC3);
     const cv::Matx33d ray_from_pixel = R * K.inv();
     const double ca = std::cos(look.light_angle), sa = std::sin(look.light_angle);
     const double half_diag2 = (w * w + h * h) / 4.0;
@@ -174,18 +228,33 @@ cv::Mat Renderer::render(const auv_camera &cam, const double pos[3], double head
             double du = u - (w - 1) / 2.0, dv = v - (h - 1) / 2.0;
             double lit = look.exposure * (1 + look.light_gradient * (du * ca + dv * sa) / w) *
                          (1 - look.vignette * (du * du + dv * dv) / half_diag2);
+            if (look.shadow > 0 && look.shadow_radius > 0) {
+                double sx = u / w - look.shadow_x, sy = (v - look.shadow_y * w) / w;
+                lit *= 1 - look.shadow * std::exp(-(sx * sx + sy * sy) /
+                                                  (look.shadow_radius * look.shadow_radius));
+            }
             cv::Vec3d d = ray_from_pixel * cv::Vec3d(u, v, 1);
             double range = d[2] < -1e-9 ? (floor_z_ - C[2]) / d[2] * cv::norm(d) : HUGE_VAL;
             cv::Vec3b &g = gain.at<cv::Vec3b>(gy, gx), &z = haze.at<cv::Vec3b>(gy, gx);
             for (int k = 0; k < 3; k++) {
-                double keep = look.visibility > 0 ? std::exp(-range * kAbsorb[k] / look.visibility)
-                                                  : (range < HUGE_VAL ? 1.0 : 0.0);
-                g[k] = cv::saturate_cast<uint8_t>(128.0 * std::max(0.0, lit) * keep);
-                z[k] = cv::saturate_cast<uint8_t>(kWater[k] * (1 - keep) * std::max(0.0, look.exposure));
+                double clear = look.visibility > 0 ? std::exp(-range * kAbsorb[k] / look.visibility)
+                                                   : (range < HUGE_VAL ? 1.0 : 0.0);
+                // The particles: direct light lost as exp(-c r); of it, all but
+                // kForwardShare arrives again, scattered forward.
+                double direct = clear * (turbid ? std::exp(-range * look.turbidity) : 1.0);
+                g[k] = cv::saturate_cast<uint8_t>(128.0 * std::max(0.0, lit) * direct);
+                z[k] = cv::saturate_cast<uint8_t>(look.water_colour[k] * (1 - direct) *
+                                                  std::max(0.0, look.exposure));
+                if (turbid) {
+                    double fwd = clear * std::exp(-range * look.turbidity * kForwardShare) - direct;
+                    fgain.at<cv::Vec3b>(gy, gx)[k] =
+                        cv::saturate_cast<uint8_t>(128.0 * std::max(0.0, lit) * std::max(0.0, fwd));
+                }
             }
         }
     cv::resize(gain, light, size, 0, 0, cv::INTER_LINEAR);
     cv::resize(haze, water, size, 0, 0, cv::INTER_LINEAR);
+    if (turbid) cv::resize(fgain, forward, size, 0, 0, cv::INTER_LINEAR);
 
     // Caustics: two layers of the line network drifting apart, multiplied, at
     // half resolution (their lines are soft), as a gain of 1 to 1 + 3 caustics.
@@ -208,11 +277,34 @@ cv::Mat Renderer::render(const auv_camera &cam, const double pos[3], double head
         cv::resize(a, spread, size, 0, 0, cv::INTER_LINEAR);
         cv::cvtColor(spread, boost, cv::COLOR_GRAY2BGR);
         cv::multiply(light, boost, light, 1.0 / 64.0);
+        if (turbid) cv::multiply(forward, boost, forward, 1.0 / 64.0);
     }
 
     cv::Mat out;
     cv::multiply(floor, light, out, 1.0 / 128.0);
+    if (turbid) {
+        cv::Mat scattered;
+        cv::multiply(floor, forward, scattered, 1.0 / 128.0);
+        cv::GaussianBlur(scattered, scattered, cv::Size(0, 0), kForwardBlur * w);
+        cv::add(out, scattered, out);
+    }
     cv::add(out, water, out);
+    if (look.specks > 0) {
+        // Lit particles near the lens: soft bright discs of the water's colour.
+        cv::RNG rng(look.seed ^ 0x5eedu);
+        for (int i = 0; i < look.specks; i++) {
+            cv::Point p(int(rng.uniform(0, w) * 16), int(rng.uniform(0, h) * 16));
+            double bright = rng.uniform(0.5, 1.2) * std::max(0.2, look.exposure);
+            cv::Scalar c(std::min(255.0, 90 + look.water_colour[0] * bright),
+                         std::min(255.0, 90 + look.water_colour[1] * bright),
+                         std::min(255.0, 90 + look.water_colour[2] * bright));
+            cv::circle(out, p, int(rng.uniform(0.6, 2.5) * scale * 16), c, cv::FILLED, cv::LINE_AA, 4);
+        }
+    }
+    if (look.motion_blur > 1) {
+        cv::Mat k = motion_kernel(look.motion_blur * scale, look.motion_angle);
+        if (!k.empty()) cv::filter2D(out, out, -1, k);
+    }
     if (look.blur > 0 && (scale == 1.0 || look.blur * scale > 0.3))
         cv::GaussianBlur(out, out, cv::Size(0, 0), look.blur * scale);
     if (size != full) cv::resize(out, out, full, 0, 0, cv::INTER_LINEAR);

@@ -36,7 +36,25 @@ struct Look {
     uint32_t seed = 1;            /* picks the noise */
     double scale = 1.0;           /* render at this share of the camera's size, then enlarge
                                      (0.5: about three times faster, as soft as blur 0.7) */
+    /* Real water (docs/vision.md, "The envelope"). */
+    double turbidity = 0.0;       /* beam attenuation of the particles, 1/m, on top of
+                                     visibility: the floor's direct light falls as exp(-c range),
+                                     part of it arrives again scattered forward (blurred), and the
+                                     water's own colour rises as 1 - exp(-c range) */
+    cv::Vec3d water_colour{150, 125, 55};  /* BGR the water scatters back (its cast) */
+    int specks = 0;               /* backscatter specks (lit particles near the lens) */
+    double motion_blur = 0.0;     /* length of a straight motion blur, pixels */
+    double motion_angle = 0.0;    /* its direction in the image, radians */
+    double shadow = 0.0;          /* depth of a soft shadow (the vehicle's), share of the light */
+    double shadow_x = 0.5, shadow_y = 0.5, shadow_radius = 0.2;  /* its centre and radius,
+                                                                    shares of the image's width */
 };
+
+/* The floor's tiles. */
+enum class Palette { WHITE, PALE_BLUE, CYAN, GREY, MIXED };
+/* By name ("white", "pale_blue", "cyan", "grey", "mixed"); false for another name. */
+bool palette_from_name(const char *name, Palette *out);
+const char *palette_name(Palette p);
 
 /* Something else painted or lying on the floor, drawn under the bins: a lane
  * line, a drain, a sheet (the benchmark's distractors). */
@@ -53,7 +71,7 @@ public:
      * seed varies the tiles' shades. Throws std::invalid_argument for a pool
      * with no area or a texture too large (over 64 Mtexels). */
     explicit Renderer(const auv_pool &pool, double resolution = 0.01, uint32_t seed = 1,
-                      const std::vector<Mark> &marks = {});
+                      const std::vector<Mark> &marks = {}, Palette palette = Palette::WHITE);
 
     /* The camera's view (BGR, cam.width x cam.height) from a vehicle at pos
      * with heading (lib/vision's frames). Safe to call from several threads. */
@@ -66,6 +84,7 @@ private:
     cv::Mat texture_;       /* BGR floor, texel (i, j) at world x0 + (i + 0.5) res, y0 + (j + 0.5) res */
     cv::Mat caustic_;       /* the caustic pattern over the floor and a period around, 8-bit */
     cv::Mat noise_up_, noise_down_;  /* a tile of Gaussian noise: its positive and negative parts */
+    cv::Mat speck_;         /* one backscatter speck, a soft bright disc */
     double x0_, y0_, resolution_, floor_z_;
 };
 

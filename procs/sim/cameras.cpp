@@ -20,6 +20,9 @@
 #include "auv_frame_event_t.h"
 #include "clock/clock.h"
 #include "log/log.h"
+extern "C" {
+#include "settings.h"
+}
 #include "scene/scene.h"
 #include "vision/vision.h"
 
@@ -51,13 +54,26 @@ struct Job {
     int32_t sequence;
 };
 
+// The pool's water and light (pool.turbidity, pool.light, pool.water_colour,
+// pool.tile_palette: docs/config/sim.md).
+struct Water {
+    double turbidity = 0;    // beam attenuation, 1/m
+    double light = 1;        // ambient scale
+    cv::Vec3d colour{150, 125, 55};  // BGR
+    auv::scene::Palette palette = auv::scene::Palette::WHITE;
+};
+
 // Light that changes over the pool: brighter and dimmer patches, and a light
 // gradient from a fixed direction in the world, so it turns with the vehicle.
-auv::scene::Look look_at(const double pos[3], double heading, double time, uint32_t seed, double scale)
+auv::scene::Look look_at(const double pos[3], double heading, double time, uint32_t seed, double scale,
+                         const Water &water)
 {
     auv::scene::Look look;
     look.scale = scale;
-    look.exposure = 0.9 + 0.15 * std::sin(0.45 * pos[0]) * std::cos(0.35 * pos[1]);
+    look.turbidity = water.turbidity;
+    look.water_colour = water.colour;
+    look.specks = water.turbidity > 0 ? int(40 * std::min(1.0, water.turbidity)) : 0;
+    look.exposure = water.light * (0.9 + 0.15 * std::sin(0.45 * pos[0]) * std::cos(0.35 * pos[1]));
     look.light_gradient = 0.25;
     look.light_angle = 0.8 - heading;
     look.time = time;
@@ -74,6 +90,7 @@ struct sim_cameras {
     double default_rate;
     double max_wall_rate;    // frames per wall-clock second at most, whatever the warp
     double render_scale;     // lib/scene's Look::scale: the share of the camera's size drawn
+    Water water;
     Camera cams[N_CAMERAS];
     std::unique_ptr<auv::scene::Renderer> renderer;
 
@@ -93,7 +110,8 @@ bool sim_cameras::draw_floor()
 {
     if (renderer) return true;
     try {
-        renderer = std::make_unique<auv::scene::Renderer>(pool, 0.01, seed);
+        renderer = std::make_unique<auv::scene::Renderer>(pool, 0.01, seed, std::vector<auv::scene::Mark>{},
+                                                          water.palette);
         return true;
     } catch (const std::exception &e) {
         auv_error("cameras", "cannot draw the pool's floor: %s", e.what());
@@ -105,7 +123,7 @@ void sim_cameras::render_one(int i, const Job &job)
 {
     const auv_camera &cam = cams[i].model;
     cv::Mat img = renderer->render(cam, job.position, job.heading, look_at(job.position, job.heading, job.time,
-                                                                           seed + uint32_t(job.sequence), render_scale));
+                                                                           seed + uint32_t(job.sequence), render_scale, water));
     auv_image *image = auv_image_from_pixels(img.cols, img.rows, 3, img.data, img.step);
     uint8_t *jpeg = nullptr;
     int w = 0, h = 0;
@@ -182,6 +200,23 @@ sim_cameras *sim_cameras_new(const auv_pool *pool, const auv_config *cfg, uint32
         return nullptr;
     }
     c->render_scale = scale;
+    sim_settings set;
+    sim_settings_init(&set, cfg);
+    c->water.turbidity = sim_real_in(&set, "pool.turbidity", 0, 0, 5);
+    c->water.light = sim_real_in(&set, "pool.light", 1, 0.05, 4);
+    const double clear_rgb[3] = {55, 125, 150};
+    double rgb[3];
+    sim_vec3(&set, "pool.water_colour", clear_rgb, rgb);
+    for (int k = 0; k < 3; k++) {
+        if (!(rgb[k] >= 0 && rgb[k] <= 255))
+            sim_settings_fail(&set, "pool.water_colour must be [r, g, b] in 0..255, got [%g, %g, %g]", rgb[0], rgb[1],
+                              rgb[2]);
+        c->water.colour[2 - k] = rgb[k];
+    }
+    const char *palette = sim_string(&set, "pool.tile_palette", "white");
+    if (!auv::scene::palette_from_name(palette, &c->water.palette))
+        sim_settings_fail(&set, "pool.tile_palette must be white, pale_blue, cyan, grey or mixed, got \"%s\"", palette);
+    if (sim_settings_status(&set, err, errlen)) return nullptr;
     sim_cameras *raw = c.get();
     c->worker = std::thread([raw] { raw->run(); });
     return c.release();
@@ -268,7 +303,7 @@ double sim_cameras_render_bench(sim_cameras *c, int frames, int *width, int *hei
         double s = 0.05 * i;
         double pos[3] = {cx + 0.4 * c->pool.size[0] * std::sin(0.11 * s), cy + 0.4 * c->pool.size[1] * std::sin(0.07 * s),
                          -1.5 - 0.5 * std::sin(0.3 * s)};
-        cv::Mat img = c->renderer->render(cam, pos, 0.2 * s, look_at(pos, 0.2 * s, s, c->seed + uint32_t(i), c->render_scale));
+        cv::Mat img = c->renderer->render(cam, pos, 0.2 * s, look_at(pos, 0.2 * s, s, c->seed + uint32_t(i), c->render_scale, c->water));
         checksum += img.data[(size_t(i) * 7919) % img.total()];
     }
     double wall = double(auv_clock_mono_us() - t0) * 1e-6;

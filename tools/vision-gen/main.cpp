@@ -1,9 +1,14 @@
 // auv-vision-gen: renders a labelled set of down-camera frames for the vision
 // benchmark (bench/vision/run), deterministically from a seed.
-//   auv-vision-gen --out DIR [--count N] [--seed S] [--quality-min Q]
+//   auv-vision-gen --out DIR [--count N] [--seed S] [--envelope]
 // Writes DIR/frame_NNNN.jpg and DIR/labels.jsonl, one line a frame:
-//   {"file": "frame_0000.jpg", "altitude": A, "bins": [{"center_px": [x, y],
+//   {"file": "frame_0000.jpg", "altitude": A, "turbidity": C, "light": L,
+//    "palette": P, "blur_px": B, "bins": [{"center_px": [x, y],
 //    "corners_px": [[x, y] x4], "angle_deg": D, "full": true|false}, ...]}
+// --envelope draws the operating envelope of docs/vision.md (turbid and
+// coloured water, dim to bright light, every tile palette, motion blur, tilt up
+// to 10 degrees, altitude 1-3.5 m, JPEG quality down to 60); without it, the
+// clear-water set of the first benchmark.
 // Frames also hold distractors that are not bins (lane lines, drains, dark
 // patches with no border, white sheets); they are not labelled.
 // "full": the whole bin is inside the frame; bins only partly inside are
@@ -25,12 +30,19 @@
 
 namespace {
 
-const char usage[] = "usage: auv-vision-gen --out DIR [--count N] [--seed S]\n";
+const char usage[] = "usage: auv-vision-gen --out DIR [--count N] [--seed S] [--envelope]\n";
 
 struct Options {
     const char *out = nullptr;
     int count = 600;
     unsigned seed = 1;
+    bool envelope = false;
+};
+
+// What a frame of the envelope is drawn with, beside the pose.
+struct Conditions {
+    double altitude, tilt, turbidity, light, blur_px;
+    auv::scene::Palette palette;
 };
 
 enum Visible { NONE, PARTIAL, FULL };
@@ -58,8 +70,9 @@ std::string frame(const Options &o, int index, const std::string &name)
     auv_camera cam;
     auv_camera_default_down(&cam);
     cam.fx = cam.fy = rng.uniform(360.0, 440.0);
-    cam.pitch = M_PI / 2 + rng.uniform(-0.2, 0.2);  // slight perspective
-    cam.roll = rng.uniform(-0.08, 0.08);
+    const double tilt = o.envelope ? 0.175 : 0.2;  // the envelope: up to 10 degrees
+    cam.pitch = M_PI / 2 + rng.uniform(-tilt, tilt);  // slight perspective
+    cam.roll = o.envelope ? rng.uniform(-tilt, tilt) : rng.uniform(-0.08, 0.08);
 
     auv_pool pool{};
     pool.depth = 4.58;
@@ -69,7 +82,7 @@ std::string frame(const Options &o, int index, const std::string &name)
     pool.min_corner[0] = -6.0 - rng.uniform(0.0, pool.tile_size);
     pool.min_corner[1] = -6.0 - rng.uniform(0.0, pool.tile_size);
 
-    const double altitude = rng.uniform(1.2, 4.0);
+    const double altitude = o.envelope ? rng.uniform(1.0, 3.5) : rng.uniform(1.2, 4.0);
     const double pos[3] = {0, 0, -pool.depth + altitude};
     const double heading = rng.uniform(-M_PI, M_PI);
 
@@ -120,6 +133,11 @@ std::string frame(const Options &o, int index, const std::string &name)
     if (rng.uniform(0.0, 1.0) < 0.2) mark(0.4, 0.4, {40, 40, 40});
     if (rng.uniform(0.0, 1.0) < 0.15) mark(0.75, 0.45, {30, 30, 30});
     if (rng.uniform(0.0, 1.0) < 0.15) mark(0.8, 0.5, {235, 235, 235});
+    if (o.envelope) {
+        if (rng.uniform(0.0, 1.0) < 0.25) mark(1.2, 0.15, {20, 110, 230});          // a path marker
+        if (rng.uniform(0.0, 1.0) < 0.2) mark(rng.uniform(3.0, 10.0), 0.04, {40, 50, 60});  // a lane rope
+        if (rng.uniform(0.0, 1.0) < 0.15) mark(0.6, 0.6, {25, 25, 25});           // a dark square
+    }
 
     auv::scene::Look look;
     look.exposure = rng.uniform(0.6, 1.2);
@@ -132,9 +150,38 @@ std::string frame(const Options &o, int index, const std::string &name)
     look.blur = rng.uniform(0.3, 2.5);
     look.noise = rng.uniform(1.0, 10.0);
     look.seed = uint32_t(rng.next());
-    auv::scene::Renderer renderer(pool, 0.004, uint32_t(rng.next()), marks);
+    Conditions cond{altitude, tilt, 0.0, look.exposure, 2 * look.blur, auv::scene::Palette::WHITE};
+    if (o.envelope) {
+        // Water: clear, hazy or turbid (beam attenuation to 1/m), blue, green or neutral.
+        double w = rng.uniform(0.0, 1.0);
+        look.turbidity = w < 0.35 ? rng.uniform(0.0, 0.15) : w < 0.7 ? rng.uniform(0.15, 0.5)
+                                                                   : rng.uniform(0.5, 1.0);
+        look.visibility = rng.uniform(8.0, 25.0);
+        const cv::Vec3d casts[3] = {{150, 125, 55}, {175, 135, 45}, {95, 150, 85}};
+        look.water_colour = casts[rng.uniform(0, 3)] * rng.uniform(0.8, 1.1);
+        look.specks = rng.uniform(0.0, 1.0) < 0.4 ? rng.uniform(5, int(20 + 80 * look.turbidity)) : 0;
+        // Light: dim (half of today's) to bright sun with caustics; uneven; a shadow.
+        look.exposure = rng.uniform(0.45, 1.4);
+        look.caustics = rng.uniform(0.0, 0.35 + 0.5 * std::max(0.0, look.exposure - 0.8));
+        if (rng.uniform(0.0, 1.0) < 0.4) {
+            look.shadow = rng.uniform(0.2, 0.5);
+            look.shadow_x = rng.uniform(0.2, 0.8);
+            look.shadow_y = rng.uniform(0.2, 0.55);
+            look.shadow_radius = rng.uniform(0.1, 0.3);
+        }
+        // Camera: motion blur to 8 px, defocus.
+        look.motion_blur = rng.uniform(0.0, 1.0) < 0.5 ? rng.uniform(1.0, 8.0) : 0.0;
+        look.motion_angle = rng.uniform(0.0, M_PI);
+        look.blur = rng.uniform(0.3, 2.0);
+        look.noise = rng.uniform(1.0, 8.0);
+        cond.turbidity = look.turbidity;
+        cond.light = look.exposure;
+        cond.blur_px = std::max(look.motion_blur, 2 * look.blur);
+        cond.palette = auv::scene::Palette(rng.uniform(0, 5));
+    }
+    auv::scene::Renderer renderer(pool, 0.004, uint32_t(rng.next()), marks, cond.palette);
     cv::Mat image = renderer.render(cam, pos, heading, look);
-    int quality = rng.uniform(40, 93);
+    int quality = o.envelope ? rng.uniform(60, 96) : rng.uniform(40, 93);
     std::string path = std::string(o.out) + "/" + name;
     if (!cv::imwrite(path, image, {cv::IMWRITE_JPEG_QUALITY, quality})) {
         fprintf(stderr, "auv-vision-gen: %s: cannot write the frame\n", path.c_str());
@@ -142,8 +189,11 @@ std::string frame(const Options &o, int index, const std::string &name)
     }
 
     char buf[512];
-    snprintf(buf, sizeof buf, "{\"file\": \"%s\", \"altitude\": %.3f, \"bins\": [", name.c_str(),
-             altitude);
+    snprintf(buf, sizeof buf,
+             "{\"file\": \"%s\", \"altitude\": %.3f, \"turbidity\": %.3f, \"light\": %.3f, "
+             "\"palette\": \"%s\", \"blur_px\": %.2f, \"quality\": %d, \"bins\": [",
+             name.c_str(), altitude, cond.turbidity, cond.light, auv::scene::palette_name(cond.palette),
+             cond.blur_px, quality);
     std::string line = buf;
     bool first = true;
     for (size_t k = 0; k < pool.n_bins; k++) {
@@ -175,6 +225,9 @@ int main(int argc, char **argv)
             o.out = v;
         } else if (strcmp(a, "--count") == 0 && v) {
             o.count = atoi(v);
+        } else if (strcmp(a, "--envelope") == 0) {
+            o.envelope = true;
+            continue;
         } else if (strcmp(a, "--seed") == 0 && v) {
             o.seed = unsigned(strtoul(v, nullptr, 10));
         } else {
