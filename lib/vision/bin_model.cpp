@@ -151,8 +151,46 @@ double bin_model_score(const cv::Mat &grey, const Quad &q, const auv_bin_params 
     if (contrast < p.min_contrast) return 0;
     // A white border, not a dark shape on the floor: brighter than what lies
     // beyond it (medians: grout lines and caustics cross both).
-    if (level_at(grey, beyond, &floor, &floor_median) && light_median - floor_median < p.min_border_step)
+    if (p.border_profiles > 0) {
+        // The border's verification: across each side at six places, the
+        // profile's brightest point within the band (wherever blur and the
+        // corners' error put it) against the brightest of as long a stretch
+        // of floor beyond (the same noise lifts both maxima); the median of
+        // the 24 steps. A dark shape with no border steps up once and stays.
+        std::vector<double> steps;
+        const double reach = 1.5 * band + 1.5, start = 2 * band + 1.5, stop = start + reach;
+        for (int i = 0; i < 4; i++) {
+            cv::Point2d e = q[(i + 1) % 4] - q[i];
+            cv::Point2d n = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+            for (int k = 1; k <= 6; k++) {
+                cv::Point2d o = q[i] + e * (k / 7.0);
+                double peak = -1, floor_peak = -1;
+                int m = 0;
+                bool in_image = true;
+                for (double t = 0; t <= stop && in_image; t += 0.5) {
+                    cv::Point2d pt = o + n * t;
+                    int x = int(std::lround(pt.x)), y = int(std::lround(pt.y));
+                    if (x < 0 || y < 0 || x >= grey.cols || y >= grey.rows) {
+                        in_image = false;
+                        break;
+                    }
+                    double v = grey.at<uint8_t>(y, x);
+                    if (t <= reach) peak = std::max(peak, v);
+                    if (t >= start) {
+                        floor_peak = std::max(floor_peak, v);
+                        m++;
+                    }
+                }
+                if (in_image && m > 0) steps.push_back(peak - floor_peak);
+            }
+        }
+        if (steps.size() >= 12) {
+            std::nth_element(steps.begin(), steps.begin() + long(steps.size() / 2), steps.end());
+            if (steps[steps.size() / 2] < p.min_border_step) return 0;
+        }
+    } else if (level_at(grey, beyond, &floor, &floor_median) && light_median - floor_median < p.min_border_step) {
         return 0;
+    }
 
     double expected = (p.bin_length - 2 * p.bin_border) / inner_width;
     double tol = std::max(p.max_angle_deg - 90, 90 - p.min_angle_deg);

@@ -123,9 +123,10 @@ float bilinear(const cv::Mat &m, double x, double y)
 // region, or max_band of edge pixels), then the edge itself where the gradient
 // along the ray peaks (sub-pixel). Rays that leave through the image's side
 // give no point: gap_before[i] tells that rays before point i gave none.
-std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const cv::Mat &mag,
+std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std::vector<Region> &regions,
+                                       const cv::Mat &mag, const cv::Mat &level, double inside,
                                        const Region &r, cv::Point2d c, int n, double max_band,
-                                       std::vector<bool> &gap_before)
+                                       int min_beyond, std::vector<bool> &gap_before)
 {
     gap_before.clear();
     bool missed = false;
@@ -148,8 +149,8 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const cv:
             int l = labels[size_t(y) * w + x];
             if (l == r.label) {
                 last_in = t;  // inside again after an edge pixel: a hole, not the boundary
-            } else if (l != EDGE) {
-                closed = true;  // another region beyond the edge band
+            } else if (l != EDGE && regions[size_t(l - 1)].count >= min_beyond) {
+                closed = true;  // another region beyond the edge band (not a speck between edges)
                 break;
             } else if (t - last_in > max_band) {
                 closed = true;  // a wide band: its first max_band still holds the edge
@@ -159,6 +160,36 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const cv:
         if (!closed) {  // out through the image's side
             missed = true;
             continue;
+        }
+        if (!level.empty()) {
+            // The edge where the grey level crosses halfway from the interior
+            // to the brightest of the band beyond (the border): a blurred step
+            // keeps its half level where the step was, and the crossing
+            // averages the noise the gradient's peak follows.
+            double bright = -1;
+            const double far = t + 2 * max_band;
+            for (double s = last_in; s <= far; s += step)
+                bright = std::max(bright, double(bilinear(level, c.x + s * d.x, c.y + s * d.y)));
+            const double half = (inside + bright) / 2;
+            bool found = false;
+            double prev = -1, at = 0;
+            if (bright - inside > 6) {
+                for (double s = std::max(0.0, last_in - max_band); s <= far; s += step) {
+                    double v = double(bilinear(level, c.x + s * d.x, c.y + s * d.y));
+                    if (prev >= 0 && prev < half && v >= half) {
+                        at = s - step + step * (half - prev) / std::max(1e-9, v - prev);
+                        found = true;
+                        break;
+                    }
+                    prev = v;
+                }
+            }
+            if (found) {
+                pts.push_back(c + d * at);
+                gap_before.push_back(missed);
+                missed = false;
+                continue;
+            }
         }
         // The edge: where the gradient magnitude peaks across the band.
         double best_t = last_in, best = -1;
@@ -181,6 +212,24 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const cv:
     // Rays missed after the last point are a gap before the first.
     if (missed && !gap_before.empty()) gap_before[0] = true;
     return pts;
+}
+
+// The region's mean on the level image (0 when there is none).
+double level_inside(const cv::Mat &level, const std::vector<int> &labels, const Region &r)
+{
+    if (level.empty()) return 0;
+    double sum = 0;
+    int n = 0;
+    for (int y = r.y0; y <= r.y1; y++) {
+        const float *v = level.ptr<float>(y);
+        const int *l = &labels[size_t(y) * size_t(level.cols)];
+        for (int x = r.x0; x <= r.x1; x++)
+            if (l[x] == r.label) {
+                sum += double(v[x]);
+                n++;
+            }
+    }
+    return n ? sum / n : 0;
 }
 
 double turn_deg(cv::Point2d a, cv::Point2d b)
@@ -311,9 +360,37 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     const double s = p.scale > 0 ? p.scale : 1.0;
     cv::Mat grey = work_image(image, s);
     const int w = grey.cols, h = grey.rows;
+    // The smoothed grey before normalisation, that the boundary's half level
+    // is taken on (a crossing halfway between two levels does not move under
+    // haze or gain; CLAHE's mapping, changing across the image, would move it).
+    cv::Mat level;
+    if (p.half_level > 0) {
+        cv::GaussianBlur(grey, level, cv::Size(0, 0), p.half_level * s);
+        level.convertTo(level, CV_32F);
+    }
+    if (p.clahe_clip > 0) {
+        // Contrast normalisation: haze lifts the interior and washes the border
+        // out; equalising each tile's histogram (clipped) gives it its steps back.
+        static thread_local cv::Ptr<cv::CLAHE> clahe = cv::createCLAHE();
+        int tx = std::max(1, int(std::lround(p.clahe_tiles)));
+        int ty = std::max(1, int(std::lround(p.clahe_tiles * h / std::max(1, w))));
+        clahe->setClipLimit(p.clahe_clip);
+        clahe->setTilesGridSize(cv::Size(tx, ty));
+        cv::Mat flat;
+        clahe->apply(grey, flat);
+        grey = flat;
+    }
 
     cv::Mat mag, edge;
-    edges(grey, p.edge_k, mag, edge);
+    if (p.smooth > 0) {
+        cv::Mat soft;
+        cv::GaussianBlur(grey, soft, cv::Size(0, 0), p.smooth * s);
+        edges(soft, p.edge_k, mag, edge);
+    } else {
+        edges(grey, p.edge_k, mag, edge);
+    }
+    cv::Mat model = grey;  // what the bin model's levels are read on: normalised, smoothed
+    if (p.half_level > 0) cv::GaussianBlur(grey, model, cv::Size(0, 0), p.half_level * s);
     static thread_local std::vector<int> labels;
     static thread_local std::vector<Region> regions;
     label_regions(edge, grey, labels, regions);
@@ -322,18 +399,20 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     const double min_area = std::max(16.0, p.min_area * s * s);
     const double max_area = p.max_area * w * h;
     const double max_band = std::max(2.0, p.max_band * s);
+    const int min_beyond = std::max(1, int(std::lround(p.min_beyond * s * s)));
     std::vector<bool> gaps;
     for (const Region &r : regions) {
+        cv::Point2d c(r.sum_x / r.count, r.sum_y / r.count);
         if (r.count < min_area || r.count > max_area) continue;
         // A region cut by the image's side may still show its four sides (a
         // corner cut off); its candidate must then lie mostly in the image.
         const bool cut = r.x0 == 0 || r.y0 == 0 || r.x1 == w - 1 || r.y1 == h - 1;
         if (r.sum_grey / r.count > p.max_dark_ratio * image_mean) continue;
-        cv::Point2d c(r.sum_x / r.count, r.sum_y / r.count);
         // Star-shaped about its centre of mass, or not a bin's interior.
         if (labels[size_t(std::lround(c.y)) * w + size_t(std::lround(c.x))] != r.label) continue;
 
-        std::vector<cv::Point2d> pts = star_boundary(labels, mag, r, c, p.rays, max_band, gaps);
+        std::vector<cv::Point2d> pts = star_boundary(labels, regions, mag, level, level_inside(level, labels, r), r, c, p.rays,
+                                                     max_band, min_beyond, gaps);
         if (int(pts.size()) < std::max(8, cut ? p.rays / 2 : p.rays * 3 / 4)) continue;
         std::vector<Segment> segs = merge_collinear(pts, gaps, std::max(0.5, p.merge_px * s));
         segs.erase(std::remove_if(segs.begin(), segs.end(), [](const Segment &g) { return g.gap; }),
@@ -369,7 +448,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         if (seen < 0.8 * area) continue;
         double fill = r.count / std::max(1.0, seen);
         if (fill < p.min_fill || fill > 1.1) continue;
-        double score = bin_model_score(grey, q, p, coverage);
+        double score = bin_model_score(model, q, p, coverage);
         if (score <= 0 || (cut && score < p.min_cut_score)) continue;
         found.push_back(bin_from_interior(q, score, s, p));
     }

@@ -15,11 +15,11 @@ struct Field {
 
 #define REAL_FIELD(f) {#f, REAL, offsetof(auv_bin_params, f)}
 const Field fields[] = {
-    REAL_FIELD(scale),         REAL_FIELD(edge_k),        REAL_FIELD(min_area),
+    REAL_FIELD(scale),         REAL_FIELD(clahe_clip),    REAL_FIELD(clahe_tiles),   REAL_FIELD(smooth),        REAL_FIELD(edge_k),        REAL_FIELD(min_area),
     REAL_FIELD(max_area),      {"rays", INT, offsetof(auv_bin_params, rays)},
-    REAL_FIELD(max_band),      REAL_FIELD(merge_px),     REAL_FIELD(min_coverage),
+    REAL_FIELD(max_band),      REAL_FIELD(min_beyond),    REAL_FIELD(half_level),      REAL_FIELD(merge_px),     REAL_FIELD(min_coverage),
     REAL_FIELD(min_angle_deg), REAL_FIELD(max_angle_deg), REAL_FIELD(min_aspect),
-    REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(max_dark_ratio),
+    REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(border_profiles), REAL_FIELD(max_dark_ratio),
     REAL_FIELD(min_fill),      REAL_FIELD(min_cut_score), REAL_FIELD(bin_length),    REAL_FIELD(bin_width),
     REAL_FIELD(bin_border),
 };
@@ -40,11 +40,16 @@ void auv_bin_params_default(auv_bin_params *p)
 {
     *p = auv_bin_params{};
     p->scale = 0.5;
+    p->clahe_clip = 3.0;
+    p->clahe_tiles = 4;
+    p->smooth = 0;
     p->edge_k = 1.0;
     p->min_area = 1500;
     p->max_area = 0.5;
     p->rays = 72;
     p->max_band = 12;
+    p->min_beyond = 40;
+    p->half_level = 1;
     p->merge_px = 2.0;
     p->min_coverage = 0.75;
     p->min_angle_deg = 70;
@@ -52,8 +57,9 @@ void auv_bin_params_default(auv_bin_params *p)
     p->min_aspect = 1.3;
     p->max_aspect = 2.2;
     p->min_contrast = 40;
-    p->min_border_step = 10;
-    p->max_dark_ratio = 0.6;
+    p->min_border_step = 6;
+    p->border_profiles = 1;
+    p->max_dark_ratio = 0.65;
     p->min_fill = 0.6;
     p->min_cut_score = 0.6;
     p->bin_length = 0.91;

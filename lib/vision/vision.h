@@ -64,11 +64,19 @@ bool auv_camera_project(const auv_camera *cam, int width, int height, const doub
 /* Parameters of the bin detector; lengths in pixels are in the input image's pixels. */
 typedef struct {
     double scale;            /* the detector works on the image resized by this (0.5: half) */
+    double clahe_clip;       /* contrast normalisation: CLAHE's clip limit (0: off) */
+    double clahe_tiles;      /* CLAHE's grid: this many tiles across the image's width */
+    double smooth;           /* Gaussian sigma before the gradient, input pixels (0: none) */
     double edge_k;           /* edge pixels: gradient magnitude above mean + edge_k * std */
     double min_area;         /* smallest interior region kept, pixels */
     double max_area;         /* largest, as a share of the image */
     int rays;                /* rays of the rotational boundary scan */
     double max_band;         /* widest edge band a ray crosses, pixels */
+    double half_level;       /* boundary points where the grey crosses halfway from interior to
+                                border, on the grey smoothed by this sigma, input pixels
+                                (0: where the gradient peaks, the original step) */
+    double min_beyond;       /* a ray stops at another region of at least this many pixels
+                                (smaller ones are specks inside the edge band) */
     double merge_px;         /* consecutive boundary segments merge while each point stays
                                 within this of the merged segment, pixels */
     double min_coverage;     /* share of the boundary on the four longest segments */
@@ -78,6 +86,9 @@ typedef struct {
     double max_aspect;
     double min_contrast;     /* grey levels the border must be brighter than the interior */
     double min_border_step;  /* grey levels the border must be brighter than the floor beyond */
+    double border_profiles;  /* 1: that step from profiles across the sides (the border's
+                                brightest point in each against the floor beyond), 0: from
+                                fixed points halfway across the band */
     double max_dark_ratio;   /* interior mean at most this times the image's mean */
     double min_fill;         /* share of the candidate quadrilateral the region fills */
     double min_cut_score;    /* least score of a bin the image's side cuts (a corner out of view) */
