@@ -360,6 +360,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     const double s = p.scale > 0 ? p.scale : 1.0;
     cv::Mat grey = work_image(image, s);
     const int w = grey.cols, h = grey.rows;
+    if (w < 16 || h < 16) return found;  // no bin fits
     // The smoothed grey before normalisation, that the boundary's half level
     // is taken on (a crossing halfway between two levels does not move under
     // haze or gain; CLAHE's mapping, changing across the image, would move it).

@@ -63,6 +63,41 @@ auv_image *auv_image_decode(const uint8_t *data, size_t len)
         static_cast<auv_image *>(nullptr));
 }
 
+auv_image *auv_image_decode_checked(const uint8_t *data, size_t len, int width, int height, char *err,
+                                    size_t errlen)
+{
+    if (!data || len == 0) {
+        snprintf(err, errlen, "no bytes");
+        return nullptr;
+    }
+    // A JPEG starts with SOI (FF D8) and ends with EOI (FF D9); one cut short
+    // decodes, with the missing rows grey.
+    if (len >= 2 && data[0] == 0xFF && data[1] == 0xD8) {
+        size_t end = len;
+        while (end > 2 && data[end - 1] == 0) end--;  // padding after EOI is allowed
+        if (end < 4 || data[end - 2] != 0xFF || data[end - 1] != 0xD9) {
+            snprintf(err, errlen, "a JPEG cut short (%zu bytes, no end-of-image marker)", len);
+            return nullptr;
+        }
+    }
+    auv_image *img = auv_image_decode(data, len);
+    if (!img) {
+        snprintf(err, errlen, "%zu bytes that do not decode", len);
+        return nullptr;
+    }
+    if (img->m.cols <= 0 || img->m.rows <= 0) {
+        snprintf(err, errlen, "an image of no pixels");
+        auv_image_free(img);
+        return nullptr;
+    }
+    if (width > 0 && height > 0 && (img->m.cols != width || img->m.rows != height)) {
+        snprintf(err, errlen, "%dx%d pixels where the frame says %dx%d", img->m.cols, img->m.rows, width, height);
+        auv_image_free(img);
+        return nullptr;
+    }
+    return img;
+}
+
 auv_image *auv_image_load(const char *path)
 {
     if (!path) return nullptr;

@@ -124,6 +124,12 @@ typedef struct auv_image auv_image;
 
 /* From encoded bytes (JPEG, PNG...); NULL when they do not decode. */
 auv_image *auv_image_decode(const uint8_t *data, size_t len);
+/* The same, checked: NULL with the reason in err for no bytes, a JPEG cut short
+ * (no end-of-image marker: libjpeg would fill the rest with grey and say
+ * nothing), bytes that do not decode, an image of no pixels, or one that is not
+ * width x height when those are positive (what the frame said it holds). */
+auv_image *auv_image_decode_checked(const uint8_t *data, size_t len, int width, int height, char *err,
+                                    size_t errlen);
 /* From a file; NULL when it cannot be read or decoded. */
 auv_image *auv_image_load(const char *path);
 /* A copy of raw pixels: channels 1 (grey) or 3 (BGR), rows stride bytes apart. */

@@ -222,11 +222,17 @@ void on_sim_frame(const lcm_recv_buf_t *, const char *channel, const auv_frame_e
     if (cam->rate > 0 && cam->last_sim_utime &&
         double(msg->utime - cam->last_sim_utime) < 0.9e6 / cam->rate)
         return;
-    auv_image *img = msg->size > 0 ? auv_image_decode(msg->data, size_t(msg->size)) : nullptr;
+    char why[160];
+    auv_image *img = nullptr;
+    if (msg->width <= 0 || msg->height <= 0)
+        snprintf(why, sizeof why, "a frame of %dx%d pixels", msg->width, msg->height);
+    else
+        img = auv_image_decode_checked(msg->data, size_t(std::max(0, msg->size)), msg->width, msg->height, why,
+                                       sizeof why);
     if (!img) {
         (*cam->failures)++;
-        auv_error(channel, "frame %d from the simulator does not decode (%d bytes of %s); skipped",
-                  msg->sequence, msg->size, msg->encoding ? msg->encoding : "?");
+        auv_error(channel, "camera %s: frame %d from the simulator does not decode into a frame (%d bytes of %s): %s; skipped", cam->name.c_str(),
+                  msg->sequence, msg->size, msg->encoding ? msg->encoding : "?", why);
         return;
     }
     cam->last_sim_utime = msg->utime;

@@ -170,6 +170,19 @@ def test_video_file_and_positions_from_state(bin_path, run_dir, proc_env, lcm_ur
         bus.close()
 
 
+def publish_sim_frame(bus, seq, payload, width=640, height=480):
+    """A frame of the down camera on the simulator's channel, as auv-sim sends it."""
+    m = frame_event_t()
+    m.utime = int(time.time() * 1e6)
+    m.camera = 'down'
+    m.sequence = seq
+    m.width, m.height, m.channels = width, height, 3
+    m.encoding = 'jpeg'
+    m.data = payload
+    m.size = len(payload)
+    bus.publish('SIM_FRAME_DOWN', m)
+
+
 def test_frames_from_the_simulator(bin_path, run_dir, proc_env, lcm_url, frames):
     folder, labels = frames
     bus = Bus(lcm_url, {'FRAME_DOWN': frame_event_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
@@ -180,15 +193,7 @@ def test_frames_from_the_simulator(bin_path, run_dir, proc_env, lcm_url, frames)
         data = open(folder / with_bins['file'], 'rb').read()
 
         def sim_frame(seq, payload):
-            m = frame_event_t()
-            m.utime = int(time.time() * 1e6)
-            m.camera = 'down'
-            m.sequence = seq
-            m.width, m.height, m.channels = 640, 480, 3
-            m.encoding = 'jpeg'
-            m.data = payload
-            m.size = len(payload)
-            bus.publish('SIM_FRAME_DOWN', m)
+            publish_sim_frame(bus, seq, payload)
 
         sim_frame(0, data)
         time.sleep(0.3)
@@ -262,6 +267,50 @@ def test_device_that_is_not_a_camera(bin_path, run_dir, proc_env, lcm_url):
         got = bus.wait('ERROR', lambda e: e.where == '/dev/null', timeout=4)
         assert got and 'cannot open the V4L2 device' in got[1].message
         assert p.poll() is None
+    finally:
+        assert stop_process(p) == 0
+        bus.close()
+
+
+def test_bad_frames_from_the_simulator_are_named_and_skipped(bin_path, run_dir, proc_env, lcm_url, frames):
+    """A JPEG cut short, one with bytes overwritten, a frame of another size than it
+    says, a zero-sized one: each an ERROR naming the camera and the frame, and the
+    next good frame is still detected (the process goes on)."""
+    folder, labels = frames
+    bus = Bus(lcm_url, {'FRAME_DOWN': frame_event_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
+    p = start_camera(bin_path, run_dir, proc_env, lcm_url, 'down', 'source = "sim";\n')
+    try:
+        awake(bus, 'down')
+        with_bins = next(l for l in labels if any(b['full'] for b in l['bins']))
+        data = open(folder / with_bins['file'], 'rb').read()
+
+        def sim_frame(seq, payload, width=640, height=480):
+            publish_sim_frame(bus, seq, payload, width, height)
+
+        command(bus, 'down', camera_cmd_t.MODE_COLOR, 0)
+        time.sleep(0.2)
+        corrupt = bytearray(data)
+        corrupt[len(data) // 3:len(data) // 3 + 400] = bytes(range(256)) + bytes(144)
+        cases = [(10, data[:len(data) // 2], 640, 480, 'cut short'),
+                 (11, data, 320, 240, '640x480 pixels where the frame says 320x240'),
+                 (12, b'', 0, 0, '0x0 pixels'),
+                 (13, b'', 640, 480, 'no bytes')]
+        for seq, payload, w, h, why in cases:
+            sim_frame(seq, payload, w, h)
+            err = bus.wait('ERROR', lambda e, seq=seq: e.where == 'SIM_FRAME_DOWN' and 'frame %d ' % seq in e.message,
+                           timeout=3)
+            assert err, 'no error for frame %d (%s)' % (seq, why)
+            assert 'camera down' in err[1].message and why in err[1].message, err[1].message
+        # Overwritten bytes with the markers intact decode to a damaged picture:
+        # detected on like any other (no crash), then a good frame is found.
+        assert bus.count('FRAME_DOWN') == 0, 'a frame event for a bad frame'
+        sim_frame(14, bytes(corrupt))
+        assert bus.wait('FRAME_DOWN', timeout=3), 'no frame event after a damaged frame'
+        sim_frame(15, data)
+        got = bus.wait('FRAME_DOWN', start=1, timeout=3)
+        assert got, 'no frame event for the good frame after the bad ones'
+        centre = next(b for b in with_bins['bins'] if b['full'])['center_px']
+        assert any(np.hypot(*(np.array(d.center_px) - centre)) < 3 for d in got[1].detections)
     finally:
         assert stop_process(p) == 0
         bus.close()
