@@ -63,6 +63,48 @@ auv_image *auv_image_decode(const uint8_t *data, size_t len)
         static_cast<auv_image *>(nullptr));
 }
 
+namespace {
+
+// The most pixels a frame may claim before it is decoded: a header of a few
+// bytes can ask for gigabytes (the fuzzer found a 2.4 GB allocation).
+const double kMaxDecodePixels = 4096.0 * 4096.0;
+
+uint32_t be16(const uint8_t *p) { return uint32_t(p[0]) << 8 | p[1]; }
+uint32_t be32(const uint8_t *p) { return be16(p) << 16 | be16(p + 2); }
+
+// The size a JPEG's frame header (SOFn) declares; false when none is found
+// before the scan starts.
+bool jpeg_size(const uint8_t *d, size_t len, uint32_t *w, uint32_t *h)
+{
+    size_t i = 2;
+    while (i + 4 <= len) {
+        if (d[i] != 0xFF) return false;
+        uint8_t m = d[i + 1];
+        if (m == 0xFF) {  // fill bytes
+            i++;
+            continue;
+        }
+        if (m == 0x01 || (m >= 0xD0 && m <= 0xD8)) {  // markers with no length
+            i += 2;
+            continue;
+        }
+        if (m == 0xD9 || m == 0xDA) return false;  // end, or the scan before any frame header
+        size_t seg = be16(d + i + 2);
+        bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
+        if (sof) {
+            if (i + 9 > len) return false;
+            *h = be16(d + i + 5);
+            *w = be16(d + i + 7);
+            return true;
+        }
+        if (seg < 2) return false;
+        i += 2 + seg;
+    }
+    return false;
+}
+
+}  // namespace
+
 auv_image *auv_image_decode_checked(const uint8_t *data, size_t len, int width, int height, char *err,
                                     size_t errlen)
 {
@@ -79,6 +121,34 @@ auv_image *auv_image_decode_checked(const uint8_t *data, size_t len, int width, 
             snprintf(err, errlen, "a JPEG cut short (%zu bytes, no end-of-image marker)", len);
             return nullptr;
         }
+    }
+    // The size the header declares, before anything is allocated for it: only
+    // JPEG and PNG are taken (what cameras and the simulator send, what files hold).
+    static const uint8_t png[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+    uint32_t hw = 0, hh = 0;
+    if (len >= 2 && data[0] == 0xFF && data[1] == 0xD8) {
+        if (!jpeg_size(data, len, &hw, &hh)) {
+            snprintf(err, errlen, "a JPEG with no frame header (%zu bytes)", len);
+            return nullptr;
+        }
+    } else if (len >= 24 && memcmp(data, png, 8) == 0 && memcmp(data + 12, "IHDR", 4) == 0) {
+        hw = be32(data + 16);
+        hh = be32(data + 20);
+    } else {
+        snprintf(err, errlen, "%zu bytes that are not a JPEG or PNG", len);
+        return nullptr;
+    }
+    if (hw == 0 || hh == 0) {
+        snprintf(err, errlen, "an image of no pixels (%ux%u in its header)", hw, hh);
+        return nullptr;
+    }
+    if (double(hw) * double(hh) > kMaxDecodePixels) {
+        snprintf(err, errlen, "%ux%u pixels in its header, more than a frame may hold", hw, hh);
+        return nullptr;
+    }
+    if (width > 0 && height > 0 && (hw != uint32_t(width) || hh != uint32_t(height))) {
+        snprintf(err, errlen, "%ux%u pixels where the frame says %dx%d", hw, hh, width, height);
+        return nullptr;
     }
     auv_image *img = auv_image_decode(data, len);
     if (!img) {

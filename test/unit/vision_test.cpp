@@ -478,6 +478,51 @@ void renderer(void **)
 
 }  // namespace
 
+namespace {
+
+// Frames that are not usable are refused with the reason, before any large
+// allocation: a JPEG cut short, one whose header claims a huge picture (the
+// fuzzer's 2.4 GB), another size than the frame says, bytes of no image.
+void checked_decode(void **)
+{
+    cv::Mat img(48, 64, CV_8UC3, cv::Scalar(120, 130, 140));
+    std::vector<uint8_t> jpeg;
+    cv::imencode(".jpg", img, jpeg, {cv::IMWRITE_JPEG_QUALITY, 80});
+    char err[160] = "";
+    auv_image *ok = auv_image_decode_checked(jpeg.data(), jpeg.size(), 64, 48, err, sizeof err);
+    assert_non_null(ok);
+    assert_int_equal(auv_image_width(ok), 64);
+    auv_image_free(ok);
+    auto refused = [&](const std::vector<uint8_t> &b, int w, int h, const char *why) {
+        err[0] = 0;
+        auv_image *im = auv_image_decode_checked(b.data(), b.size(), w, h, err, sizeof err);
+        if (im) fail_msg("accepted what should be %s", why);
+        if (!strstr(err, why)) fail_msg("\"%s\" does not say %s", err, why);
+    };
+    refused(std::vector<uint8_t>(jpeg.begin(), jpeg.begin() + long(jpeg.size() / 2)), 0, 0, "cut short");
+    refused(jpeg, 320, 240, "64x48 pixels where the frame says 320x240");
+    refused({'n', 'o', 't', ' ', 'a', 'n', ' ', 'i', 'm', 'a', 'g', 'e'}, 0, 0, "not a JPEG or PNG");
+    refused({}, 0, 0, "no bytes");
+    // The frame header (SOF0: FF C0, length, precision, height, width) made to claim 60000x40000.
+    std::vector<uint8_t> bomb = jpeg;
+    for (size_t i = 2; i + 9 < bomb.size(); i++)
+        if (bomb[i] == 0xFF && bomb[i + 1] == 0xC0) {
+            bomb[i + 5] = 40000 >> 8;
+            bomb[i + 6] = 40000 & 0xFF;
+            bomb[i + 7] = 60000 >> 8;
+            bomb[i + 8] = 60000 & 0xFF;
+            break;
+        }
+    refused(bomb, 0, 0, "60000x40000 pixels in its header");
+    std::vector<uint8_t> png;
+    cv::imencode(".png", img, png);
+    ok = auv_image_decode_checked(png.data(), png.size(), 0, 0, err, sizeof err);
+    assert_non_null(ok);
+    auv_image_free(ok);
+}
+
+}  // namespace
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -491,6 +536,7 @@ int main(void)
         cmocka_unit_test(baseline_finds_a_bin),
         cmocka_unit_test(grey_and_full_scale),
         cmocka_unit_test(c_api),
+        cmocka_unit_test(checked_decode),
         cmocka_unit_test(params_by_name),
         cmocka_unit_test(renderer),
     };
