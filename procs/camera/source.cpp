@@ -9,12 +9,16 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "log/log.h"
+#include "vision/vision.h"
 
 PictureSettings::PictureSettings()
     : fps(NAN), brightness(NAN), contrast(NAN), saturation(NAN), hue(NAN), exposure(NAN), gain(NAN)
@@ -111,6 +115,35 @@ private:
     cv::VideoCapture cap_;
 };
 
+// One image file into frame; the reason it is not usable, or "". JPEG and PNG
+// through lib/vision's checked decoder (a JPEG cut short, a header claiming a
+// huge picture), the folder's other formats through OpenCV.
+std::string decode_file(const std::string &path, cv::Mat &frame)
+{
+    frame.release();
+    std::ifstream in(path, std::ios::binary);
+    std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (!in.good() && !in.eof()) return "cannot be read";
+    bool checked = bytes.size() >= 2 && ((bytes[0] == 0xFF && bytes[1] == 0xD8) || bytes[0] == 0x89);
+    if (checked) {
+        char why[160];
+        auv_image *img = auv_image_decode_checked(bytes.data(), bytes.size(), 0, 0, why, sizeof why);
+        if (!img) return why;
+        frame = auv::vision::mat(img);
+        auv_image_free(img);
+    } else {
+        try {
+            frame = cv::imdecode(bytes, cv::IMREAD_COLOR);
+        } catch (const cv::Exception &) {
+            frame.release();
+        }
+        if (frame.empty()) return "does not decode";
+    }
+    if (frame.channels() == 4) cv::cvtColor(frame, frame, cv::COLOR_BGRA2BGR);
+    else if (frame.channels() == 1) cv::cvtColor(frame, frame, cv::COLOR_GRAY2BGR);
+    return "";
+}
+
 class FolderSource : public Source {
 public:
     FolderSource(std::string dir, const PictureSettings &pic, bool loop)
@@ -152,13 +185,9 @@ public:
                 next_ = 0;
             }
             const std::string &f = files_[next_++];
-            try {
-                frame = cv::imread(f, cv::IMREAD_COLOR);
-            } catch (const cv::Exception &) {
-                frame.release();
-            }
-            if (!frame.empty()) return true;
-            auv_error(f.c_str(), "cannot read or decode the image; skipped");
+            std::string why = decode_file(f, frame);
+            if (why.empty()) return true;
+            auv_error(f.c_str(), "cannot read or decode the image (%s); skipped", why.c_str());
         }
         *err = dir_ + ": none of its images can be read";
         return false;

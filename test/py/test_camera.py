@@ -314,3 +314,30 @@ def test_bad_frames_from_the_simulator_are_named_and_skipped(bin_path, run_dir, 
     finally:
         assert stop_process(p) == 0
         bus.close()
+
+
+def test_bad_files_in_a_folder_are_named_and_skipped(bin_path, run_dir, proc_env, lcm_url, frames, tmp_path):
+    """A JPEG cut short and one whose header claims 60000x40000 pixels among good
+    frames: an ERROR naming each file, and the good frames still come."""
+    folder, labels = frames
+    d = tmp_path / 'mixed'
+    d.mkdir()
+    good = open(folder / labels[0]['file'], 'rb').read()
+    (d / 'a_good.jpg').write_bytes(good)
+    (d / 'b_cut.jpg').write_bytes(good[:len(good) // 2])
+    bomb = bytearray(good)
+    i = bomb.index(b'\xff\xc0')
+    bomb[i + 5:i + 9] = (40000).to_bytes(2, 'big') + (60000).to_bytes(2, 'big')
+    (d / 'c_huge.jpg').write_bytes(bytes(bomb))
+    bus = Bus(lcm_url, {'FRAME_FRONT': frame_event_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
+    p = start_camera(bin_path, run_dir, proc_env, lcm_url, 'front', 'device = "%s";\nfps = 10;\n' % d)
+    try:
+        awake(bus, 'front')
+        command(bus, 'front', camera_cmd_t.MODE_COLOR, 20)
+        for name, why in (('b_cut.jpg', 'cut short'), ('c_huge.jpg', '60000x40000 pixels in its header')):
+            err = bus.wait('ERROR', lambda e, n=name: e.where.endswith(n), timeout=5)
+            assert err and why in err[1].message, err and err[1].message
+        assert bus.wait('FRAME_FRONT', lambda m: m.sequence == 2, timeout=5), 'the good frame did not keep coming'
+    finally:
+        assert stop_process(p) == 0
+        bus.close()
