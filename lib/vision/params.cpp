@@ -40,7 +40,7 @@ void auv_bin_params_default(auv_bin_params *p)
 {
     *p = auv_bin_params{};
     p->scale = 0.5;
-    p->clahe_clip = 3.0;
+    p->clahe_clip = 5.0;
     p->clahe_tiles = 4;
     p->smooth = 0;
     p->edge_k = 1.0;
@@ -59,7 +59,7 @@ void auv_bin_params_default(auv_bin_params *p)
     p->min_contrast = 40;
     p->min_border_step = 6;
     p->border_profiles = 1;
-    p->max_dark_ratio = 0.65;
+    p->max_dark_ratio = 0.6;
     p->min_fill = 0.6;
     p->min_cut_score = 0.6;
     p->bin_length = 0.91;
