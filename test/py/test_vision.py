@@ -91,3 +91,27 @@ def test_generator_is_deterministic(bin_path, tmp_path):
     d.mkdir()
     subprocess.run([bin_path('vision-gen'), '--out', str(d), '--count', '3', '--seed', '6'], check=True)
     assert [hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(d.iterdir())] != digests[0]
+
+
+def test_second_renderer_is_deterministic_and_labels_its_conditions(tmp_path):
+    """bench/vision/render2.py (the second validation set's renderer): the same seed
+    gives the same frames and labels, another seed others; every frame carries the
+    conditions the benchmark groups by, and each bin's centre lies inside its corners."""
+    import os
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    script = os.path.join(root, 'bench', 'vision', 'render2.py')
+    digests = []
+    for name, seed in (('a', 4), ('b', 4), ('c', 5)):
+        d = tmp_path / name
+        subprocess.run([sys.executable, script, '--out', str(d), '--count', '3', '--seed', str(seed)], check=True)
+        digests.append([hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(d.iterdir())])
+    assert digests[0] == digests[1] and digests[0] != digests[2]
+    labels = [json.loads(line) for line in open(tmp_path / 'a' / 'labels.jsonl')]
+    assert len(labels) == 3
+    for l in labels:
+        assert {'altitude', 'turbidity', 'light', 'palette', 'blur_px', 'quality', 'bins'} <= set(l)
+        assert 1.0 <= l['altitude'] <= 3.5 and 0 <= l['turbidity'] <= 1.0
+        for b in l['bins']:
+            c = np.array(b['corners_px'])
+            assert np.allclose(c.mean(axis=0), b['center_px'], atol=0.05 * np.ptp(c, axis=0).max() + 1)
