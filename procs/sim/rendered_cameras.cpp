@@ -24,7 +24,7 @@
 #include "clock/clock.h"
 #include "log/log.h"
 extern "C" {
-#include "settings.h"
+#include "config/config.h"
 }
 #include "scene/scene.h"
 #include "vision/vision.h"
@@ -210,23 +210,24 @@ sim_cameras *sim_cameras_new(const auv_pool *pool, const auv_config *cfg, uint32
         return nullptr;
     }
     c->render_scale = scale;
-    sim_settings set;
-    sim_settings_init(&set, cfg);
-    c->water.turbidity = sim_real_in(&set, "pool.turbidity", 0, 0, 5);
-    c->water.light = sim_real_in(&set, "pool.light", 1, 0.05, 4);
+    auv_config_reader set;
+    auv_config_reader_init(&set, cfg);
+    c->water.turbidity = auv_config_read_real_in(&set, "pool.turbidity", 0, 0, 5);
+    c->water.light = auv_config_read_real_in(&set, "pool.light", 1, 0.05, 4);
     const double clear_rgb[3] = {55, 125, 150};
     double rgb[3];
-    sim_vec3(&set, "pool.water_colour", clear_rgb, rgb);
+    auv_config_read_vec3(&set, "pool.water_colour", clear_rgb, rgb);
     for (int k = 0; k < 3; k++) {
         if (!(rgb[k] >= 0 && rgb[k] <= 255))
-            sim_settings_fail(&set, "pool.water_colour must be [r, g, b] in 0..255, got [%g, %g, %g]", rgb[0], rgb[1],
-                              rgb[2]);
+            auv_config_reader_fail(&set, "pool.water_colour", "must be [r, g, b] in 0..255, got [%g, %g, %g]", rgb[0],
+                                   rgb[1], rgb[2]);
         c->water.colour[2 - k] = rgb[k];
     }
-    const char *palette = sim_string(&set, "pool.tile_palette", "white");
+    const char *palette = auv_config_read_string(&set, "pool.tile_palette", "white");
     if (!auv::scene::palette_from_name(palette, &c->water.palette))
-        sim_settings_fail(&set, "pool.tile_palette must be white, pale_blue, cyan, grey or mixed, got \"%s\"", palette);
-    if (sim_settings_status(&set, err, errlen)) return nullptr;
+        auv_config_reader_fail(&set, "pool.tile_palette", "must be white, pale_blue, cyan, grey or mixed, got \"%s\"",
+                               palette);
+    if (auv_config_reader_status(&set, err, errlen)) return nullptr;
     sim_cameras *raw = c.get();
     c->worker = std::thread([raw] { raw->run(); });
     return c.release();
