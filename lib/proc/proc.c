@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #define MAX_FDS 16
@@ -335,6 +336,10 @@ static void publish_heartbeat(auv_proc *p)
     /* Every process says in its heartbeat whether its logs lost lines (a disk full for
      * longer than the backlog holds); the load bench checks it is 0. */
     *auv_proc_counter(p, "log_lines_dropped") = auv_log_lines_dropped();
+    /* Its CPU time, so a console can show each process's load (on any computer). */
+    struct timespec cpu;
+    if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu) == 0)
+        *auv_proc_counter(p, "cpu_us") = (int64_t)cpu.tv_sec * 1000000 + cpu.tv_nsec / 1000;
     auv_heartbeat_t hb = {
         .utime = auv_clock_now(),
         .name = p->name,

@@ -3,6 +3,7 @@
 #ifndef AUV_BEHAVIOR_H
 #define AUV_BEHAVIOR_H
 
+#include "command/command.h"
 #include "proc/proc.h"
 #include "script/script.h"
 
@@ -14,6 +15,8 @@
 #include <stdbool.h>
 
 #define MAX_QUEUE 256
+/* The mission's exit status when the operator aborted it (COMMAND "abort"). */
+#define MISSION_ABORTED 3
 #define MAX_PENDING 64
 
 /* A frame or ping received since the last tick, waiting for a tick to name it. */
@@ -21,7 +24,7 @@ typedef struct {
     char channel[16];
     int32_t sequence;
     int64_t utime;
-    void *msg; /* auv_frame_event_t* or auv_ping_t* (copies) */
+    void *msg; /* auv_frame_event_t*, auv_ping_t* or auv_command_t* (copies) */
     bool named; /* a published tick lists it */
 } pending_input;
 
@@ -54,6 +57,14 @@ typedef struct mission {
     int64_t start_utime;
     double time_limit_s;         /* 0: none */
 
+    /* the operator's commands (COMMAND, authenticated by lib/command) */
+    auv_command_verifier *commands;
+    bool wait_for_start;         /* behavior.wait_for_start: main() runs on a "start" command */
+    bool start_commanded;
+    bool aborting;               /* "abort": surfacing, the mission ends at the surface */
+    int64_t abort_utime;
+    double abort_surface_depth, abort_timeout_s;
+
     /* inputs */
     pending_input pending[MAX_PENDING];
     int n_pending;
@@ -75,6 +86,8 @@ int mission_load(mission *m);
 void mission_on_tick(mission *m, const auv_tick_t *tick);
 void mission_emit_event(mission *m, const char *kind, const char *behavior, const char *text, int status);
 void mission_end(mission *m, int status, const char *why);
+/* Frees a pending input's message by its channel's type. */
+void mission_free_input(const char *channel, void *msg);
 /* Seconds since main() ran, by the events' clock; computed in double, since a
  * time from a message may be anything. */
 double mission_elapsed_s(const mission *m);
@@ -88,6 +101,7 @@ void vehicle_stop_cameras(mission *m);
 /* The frame behind an image value (NULL if it is not one). */
 const auv_frame_event_t *vehicle_frame_of(mission *m, auv_value image);
 void vehicle_idle(mission *m);
+void vehicle_surface(mission *m);
 /* Restates the propulsion request and the cameras' modes, so that a process that
  * started late, or was restarted, takes up what is in force. */
 void vehicle_restate(mission *m);

@@ -129,10 +129,14 @@ static int bi_set_velocity(auv_vm *vm, void *ud, auv_value *self, int argc, cons
 static int bi_surface(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
 {
     (void)vm; (void)self; (void)argc; (void)argv; (void)ret;
-    mission *m = M(ud);
+    vehicle_surface(M(ud));
+    return AUV_OK;
+}
+
+void vehicle_surface(mission *m)
+{
     send_waypoint(m, AUV_WAYPOINT_T_MODE_SURFACE, m->robot.position, m->robot.heading, 0, NULL, 0);
     auv_log_event("surface");
-    return AUV_OK;
 }
 
 void vehicle_idle(mission *m)

@@ -52,15 +52,13 @@ static void keep_input(mission *m, const char *channel, int32_t seq, int64_t uti
         for (int i = 0; i < m->n_pending; i++) {
             if (!m->pending[i].named || m->replay) {
                 pending_input *p = &m->pending[i];
-                if (!strcmp(p->channel, "PING")) auv_ping_t_destroy(p->msg);
-                else auv_frame_event_t_destroy(p->msg);
+                mission_free_input(p->channel, p->msg);
                 *p = m->pending[--m->n_pending];
                 break;
             }
         }
         if (m->n_pending == MAX_PENDING) {
-            if (!strcmp(channel, "PING")) auv_ping_t_destroy(copy);
-            else auv_frame_event_t_destroy(copy);
+            mission_free_input(channel, copy);
             return;
         }
     }
@@ -152,6 +150,19 @@ static void on_ping(const lcm_recv_buf_t *rbuf, const char *channel, const auv_p
     run_held_tick(m, false);
 }
 
+/* An operator's command: verified when it arrives (live), then, like a frame, acted
+ * on when a tick names it, so a replay decides the same. In replay the recorded tick
+ * is the record of what was accepted: the command is not verified again. */
+static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, const auv_command_t *msg, void *user)
+{
+    (void)rbuf;
+    mission *m = user;
+    if (!msg->name || (strcmp(msg->name, "abort") && strcmp(msg->name, "start"))) return; /* not the behavior's */
+    if (!m->replay && !auv_command_accept(m->commands, msg)) return;
+    keep_input(m, channel, (int32_t)msg->counter, msg->utime, auv_command_t_copy(msg));
+    run_held_tick(m, false);
+}
+
 /* Live only: the tick that drives everything, published for itself (and the log). */
 static void publish_tick(auv_proc *p, void *user)
 {
@@ -213,6 +224,9 @@ int main(int argc, char **argv)
     m.publish_failures = auv_proc_counter(p, "publish_failures");
     m.foreign_ticks = auv_proc_counter(p, "foreign_ticks");
     m.vm_bytes = auv_proc_counter(p, "vm_bytes");
+    m.wait_for_start = auv_proc_bool(p, "behavior.wait_for_start", false);
+    m.abort_surface_depth = auv_proc_real(p, "behavior.abort_surface_depth", 0.15);
+    m.abort_timeout_s = auv_proc_real(p, "behavior.abort_timeout", 120);
     if (!m.mission_path) {
         auv_error("behavior", "no mission: give --mission FILE.auv or behavior.mission in the configuration");
         auv_proc_free(p);
@@ -255,6 +269,8 @@ int main(int argc, char **argv)
         auv_frame_event_t_subscription_t *s_front = auv_frame_event_t_subscribe(lcm, "FRAME_FRONT", on_frame, &m);
         auv_frame_event_t_subscription_t *s_down = auv_frame_event_t_subscribe(lcm, "FRAME_DOWN", on_frame, &m);
         auv_ping_t_subscription_t *s_ping = auv_ping_t_subscribe(lcm, "PING", on_ping, &m);
+        if (!m.replay) m.commands = auv_command_verifier_for(p);
+        auv_command_t_subscription_t *s_command = auv_command_t_subscribe(lcm, "COMMAND", on_command, &m);
         if (!m.replay) auv_proc_add_timer(p, TICK_PERIOD_US, publish_tick, &m);
         status = auv_proc_run(p);
         if (!m.finished) mission_end(&m, status ? status : 143, "stopped before the mission ended");
@@ -264,11 +280,10 @@ int main(int argc, char **argv)
         auv_frame_event_t_unsubscribe(lcm, s_front);
         auv_frame_event_t_unsubscribe(lcm, s_down);
         auv_ping_t_unsubscribe(lcm, s_ping);
+        auv_command_t_unsubscribe(lcm, s_command);
     }
-    for (int i = 0; i < m.n_pending; i++) {
-        if (!strcmp(m.pending[i].channel, "PING")) auv_ping_t_destroy(m.pending[i].msg);
-        else auv_frame_event_t_destroy(m.pending[i].msg);
-    }
+    for (int i = 0; i < m.n_pending; i++) mission_free_input(m.pending[i].channel, m.pending[i].msg);
+    auv_command_verifier_free(m.commands);
     if (m.held_tick) auv_tick_t_destroy(m.held_tick);
     if (m.vm) auv_vm_free(m.vm);
     if (m.replay && m.out) lcm_destroy(m.out);

@@ -13,6 +13,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+static void leave_active(mission *m);
+static void drop_queue(mission *m);
+static void emit_queue(mission *m);
+
 void mission_emit_event(mission *m, const char *kind, const char *behavior, const char *text, int status)
 {
     auv_behavior_event_t e = {
@@ -72,19 +76,13 @@ void mission_end(mission *m, int status, const char *why)
     if (m->finished) return;
     m->finished = true;
     m->status = status;
-    while (m->queue_len) { /* behaviors that never ran */
-        auv_vm_release(m->vm, m->queue[m->queue_head]);
-        m->queue_head = (m->queue_head + 1) % MAX_QUEUE;
-        m->queue_len--;
-    }
+    drop_queue(m);
     vehicle_stop_cameras(m);
     vehicle_idle(m);
     auv_log_event("mission ended: %s (status %d)", why, status);
     mission_emit_event(m, "mission_end", "", why, status);
     auv_proc_stop(m->proc, status);
 }
-
-static void leave_active(mission *m);
 
 /* Makes the next queued behavior active; ends the mission when there is none. */
 static void enter_next(mission *m)
@@ -102,6 +100,7 @@ static void enter_next(mission *m)
         auv_vm_format(m->vm, auv_handle_value(m->active), m->active_name, sizeof m->active_name);
         auv_log_event("enter %s", m->active_name);
         mission_emit_event(m, "enter", m->active_name, "", 0);
+        emit_queue(m);
         auv_value args[2];
         robot_and_time(m, args);
         call_handler(m, "onEnter", 2, args);
@@ -154,15 +153,87 @@ static pending_input *find_input(mission *m, const char *channel, int32_t seq, i
     return NULL;
 }
 
+void mission_free_input(const char *channel, void *msg)
+{
+    if (!strcmp(channel, "PING")) auv_ping_t_destroy(msg);
+    else if (!strcmp(channel, "COMMAND")) auv_command_t_destroy(msg);
+    else auv_frame_event_t_destroy(msg);
+}
+
 static void drop_input(mission *m, pending_input *p)
 {
-    if (!strcmp(p->channel, "PING")) auv_ping_t_destroy(p->msg);
-    else auv_frame_event_t_destroy(p->msg);
+    mission_free_input(p->channel, p->msg);
     *p = m->pending[--m->n_pending];
+}
+
+/* The behaviors still queued, one a line, in a "queue" event (the console shows it). */
+static void emit_queue(mission *m)
+{
+    char text[2048] = "", name[160];
+    size_t used = 0;
+    for (int i = 0; i < m->queue_len && used + 1 < sizeof text; i++) {
+        auv_vm_format(m->vm, auv_handle_value(m->queue[(m->queue_head + i) % MAX_QUEUE]), name, sizeof name);
+        int n = snprintf(text + used, sizeof text - used, "%s%s", i ? "\n" : "", name);
+        if (n < 0) break;
+        used += (size_t)n;
+    }
+    mission_emit_event(m, "queue", m->active ? m->active_name : "", text, m->queue_len);
+}
+
+static void drop_queue(mission *m)
+{
+    while (m->queue_len) { /* behaviors that never ran */
+        auv_vm_release(m->vm, m->queue[m->queue_head]);
+        m->queue_head = (m->queue_head + 1) % MAX_QUEUE;
+        m->queue_len--;
+    }
+}
+
+/* The operator's abort: the active behavior leaves, the queue is dropped, the vehicle
+ * surfaces; the mission ends once it is at the surface (mission_on_tick). */
+static void mission_abort(mission *m, const auv_command_t *c)
+{
+    char text[96];
+    snprintf(text, sizeof text, "abort (counter %lld): surfacing", (long long)c->counter);
+    mission_emit_event(m, "command", m->active ? m->active_name : "", text, 0);
+    if (!m->started) {
+        mission_end(m, MISSION_ABORTED, "aborted by the operator before the start");
+        return;
+    }
+    if (m->aborting) return;
+    m->aborting = true;
+    m->abort_utime = m->event_utime;
+    if (m->active) {
+        m->leave_requested = true;
+        snprintf(m->leave_reason, sizeof m->leave_reason, "aborted by the operator");
+        leave_active(m);
+    }
+    drop_queue(m);
+    emit_queue(m);
+    vehicle_surface(m);
+}
+
+static void mission_command(mission *m, const auv_command_t *c)
+{
+    auv_log_event("operator command %s %s (counter %lld)", c->name, c->argument, (long long)c->counter);
+    if (!strcmp(c->name, "abort")) {
+        mission_abort(m, c);
+    } else if (!strcmp(c->name, "start")) {
+        char text[96];
+        bool now = m->wait_for_start && !m->started && !m->start_commanded;
+        snprintf(text, sizeof text, "start (counter %lld): %s", (long long)c->counter,
+                 now ? "starting the mission" : m->started ? "already running" : "not waiting for a start");
+        mission_emit_event(m, "command", "", text, 0);
+        if (now) m->start_commanded = true;
+    }
 }
 
 static void dispatch_input(mission *m, pending_input *p)
 {
+    if (!strcmp(p->channel, "COMMAND")) {
+        if (!m->finished) mission_command(m, p->msg);
+        return;
+    }
     if (m->finished || !m->active) return;
     auv_value args[4];
     robot_and_time(m, args);
@@ -183,6 +254,22 @@ static void dispatch_input(mission *m, pending_input *p)
     leave_if_asked(m);
 }
 
+/* The frames, pings and commands the tick names, in its order. */
+static void run_inputs(mission *m, const auv_tick_t *tick)
+{
+    for (int i = 0; i < tick->n_inputs && !m->finished; i++) {
+        pending_input *p = find_input(m, tick->input_channel[i], tick->input_sequence[i], tick->input_utime[i]);
+        if (!p) {
+            (*m->dropped_inputs)++;
+            auv_warn(tick->input_channel[i], "tick %d names input %d that never arrived", tick->sequence,
+                     tick->input_sequence[i]);
+            continue;
+        }
+        dispatch_input(m, p);
+        drop_input(m, p);
+    }
+}
+
 static void write_state_log(mission *m)
 {
     const auv_vehicle_state_t *s = &m->robot;
@@ -199,6 +286,13 @@ void mission_on_tick(mission *m, const auv_tick_t *tick)
     *m->vm_bytes = (int64_t)auv_vm_memory(m->vm);
     m->event_utime = tick->utime;
     m->robot = tick->state;
+    bool inputs_done = false;
+    if (!m->started && m->wait_for_start && !m->start_commanded) {
+        /* Waiting for the operator's start: only commands count; frames and pings go. */
+        run_inputs(m, tick);
+        inputs_done = true;
+        if (m->finished || !m->start_commanded) return;
+    }
     if (!m->started) {
         m->started = true;
         m->start_utime = tick->utime;
@@ -209,10 +303,22 @@ void mission_on_tick(mission *m, const auv_tick_t *tick)
             auv_error(m->mission_path, "main(): %s", auv_vm_error(m->vm));
             mission_emit_event(m, "error", "main", auv_vm_error(m->vm), 0);
         }
+        emit_queue(m);
         enter_next(m);
     }
     write_state_log(m);
     if (tick->sequence % 10 == 9) vehicle_restate(m);
+    if (m->aborting) {
+        /* Surfacing after the operator's abort; the abort has its own time limit. */
+        if (!inputs_done) run_inputs(m, tick);
+        const auv_vehicle_state_t *s = &m->robot;
+        double since = ((double)m->event_utime - (double)m->abort_utime) * 1e-6;
+        if (s->depth_valid && s->depth < m->abort_surface_depth)
+            mission_end(m, MISSION_ABORTED, "aborted by the operator: at the surface");
+        else if (since > m->abort_timeout_s)
+            mission_end(m, MISSION_ABORTED, "aborted by the operator: not at the surface after the abort's time limit");
+        return;
+    }
     if (m->time_limit_s > 0 && mission_elapsed_s(m) > m->time_limit_s) {
         char why[64];
         snprintf(why, sizeof why, "time limit of %g s", m->time_limit_s);
@@ -224,18 +330,8 @@ void mission_on_tick(mission *m, const auv_tick_t *tick)
         mission_end(m, 124, why);
         return;
     }
-    for (int i = 0; i < tick->n_inputs && !m->finished; i++) {
-        pending_input *p = find_input(m, tick->input_channel[i], tick->input_sequence[i], tick->input_utime[i]);
-        if (!p) {
-            (*m->dropped_inputs)++;
-            auv_warn(tick->input_channel[i], "tick %d names input %d that never arrived", tick->sequence,
-                     tick->input_sequence[i]);
-            continue;
-        }
-        dispatch_input(m, p);
-        drop_input(m, p);
-    }
-    if (m->finished || !m->active) return;
+    if (!inputs_done) run_inputs(m, tick);
+    if (m->finished || !m->active || m->aborting) return;
     auv_value args[2];
     robot_and_time(m, args);
     call_handler(m, "onThink", 2, args);

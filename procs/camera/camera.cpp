@@ -269,17 +269,58 @@ void stop(Camera *cam)
     auv_proc_set_state(cam->proc, AUV_HEARTBEAT_T_STATE_OK, "sleeping");
 }
 
+// Does what the mission asked, unless the operator said otherwise.
+void follow(Camera *cam)
+{
+    auv_camera_cmd_t want = cam->asked;
+    if (cam->override_ == Camera::OPERATOR_OFF) want.mode = AUV_CAMERA_CMD_T_MODE_OFF;
+    if (cam->override_ == Camera::OPERATOR_ON && want.mode == AUV_CAMERA_CMD_T_MODE_OFF) {
+        want.mode = AUV_CAMERA_CMD_T_MODE_COLOR;
+        want.rate = 0;
+        want.save = false;
+    }
+    if (want.mode == AUV_CAMERA_CMD_T_MODE_OFF) stop(cam);
+    else start(cam, &want);
+}
+
 void on_camera_cmd(const lcm_recv_buf_t *, const char *, const auv_camera_cmd_t *msg, void *user)
 {
     Camera *cam = static_cast<Camera *>(user);
     if (!msg->camera || cam->name != msg->camera) return;
-    if (msg->mode == AUV_CAMERA_CMD_T_MODE_OFF) {
-        stop(cam);
-    } else if (msg->mode == AUV_CAMERA_CMD_T_MODE_COLOR || msg->mode == AUV_CAMERA_CMD_T_MODE_GREY) {
-        start(cam, msg);
-    } else {
+    if (msg->mode != AUV_CAMERA_CMD_T_MODE_OFF && msg->mode != AUV_CAMERA_CMD_T_MODE_COLOR &&
+        msg->mode != AUV_CAMERA_CMD_T_MODE_GREY) {
         auv_error("CAMERA_CMD", "unknown mode %d for camera %s; ignored", msg->mode, msg->camera);
+        return;
     }
+    cam->asked = *msg;
+    cam->asked.camera = nullptr;  // points into the message
+    follow(cam);
+}
+
+// COMMAND "cameras" with the argument "[front|down] on|off|mission": authenticated
+// (lib/command), then obeyed at once (the camera decides nothing the replay checks).
+void on_command(const lcm_recv_buf_t *, const char *, const auv_command_t *msg, void *user)
+{
+    Camera *cam = static_cast<Camera *>(user);
+    if (!msg->name || strcmp(msg->name, "cameras") != 0 || !msg->argument) return;
+    std::string arg = msg->argument, which;
+    size_t space = arg.find(' ');
+    if (space != std::string::npos) {
+        which = arg.substr(0, space);
+        arg = arg.substr(space + 1);
+        if (which != cam->name) return;  // the other camera's (it verifies its own)
+    }
+    if (!auv_command_accept(cam->commands, msg)) return;
+    if (arg == "off") cam->override_ = Camera::OPERATOR_OFF;
+    else if (arg == "on") cam->override_ = Camera::OPERATOR_ON;
+    else if (arg == "mission") cam->override_ = Camera::FOLLOW_MISSION;
+    else {
+        auv_error("COMMAND", "cameras \"%s\": expected on, off or mission; ignored", msg->argument);
+        return;
+    }
+    auv_log_event("%s camera: operator says %s (counter %lld)", cam->name.c_str(), arg.c_str(),
+                  (long long)msg->counter);
+    follow(cam);
 }
 
 void on_state(const lcm_recv_buf_t *, const char *, const auv_vehicle_state_t *msg, void *user)
@@ -361,6 +402,8 @@ int camera_init(Camera *cam, auv_proc *proc)
     cam->frames = auv_proc_counter(proc, "frames");
     cam->failures = auv_proc_counter(proc, "failures");
     cam->cmd_sub = auv_camera_cmd_t_subscribe(auv_proc_lcm(proc), "CAMERA_CMD", on_camera_cmd, cam);
+    cam->commands = auv_command_verifier_for(proc);
+    cam->command_sub = auv_command_t_subscribe(auv_proc_lcm(proc), "COMMAND", on_command, cam);
     cam->state_sub = auv_vehicle_state_t_subscribe(auv_proc_lcm(proc), "STATE", on_state, cam);
     auv_proc_set_state(proc, AUV_HEARTBEAT_T_STATE_OK, "sleeping");
     auv_info("%s camera: %s %s, frames on %s; sleeping until CAMERA_CMD", cam->name.c_str(),
@@ -374,6 +417,10 @@ void camera_fini(Camera *cam)
     release(cam);
     if (cam->cmd_sub) auv_camera_cmd_t_unsubscribe(auv_proc_lcm(cam->proc), cam->cmd_sub);
     if (cam->state_sub) auv_vehicle_state_t_unsubscribe(auv_proc_lcm(cam->proc), cam->state_sub);
+    if (cam->command_sub) auv_command_t_unsubscribe(auv_proc_lcm(cam->proc), cam->command_sub);
+    auv_command_verifier_free(cam->commands);
+    cam->commands = nullptr;
+    cam->command_sub = nullptr;
     cam->cmd_sub = nullptr;
     cam->state_sub = nullptr;
     cam->source.reset();

@@ -12,6 +12,7 @@
 #include "auv_frame_event_t.h"
 #include "auv_vehicle_state_t.h"
 #include "backoff/backoff.h"
+#include "command/command.h"
 #include "proc/proc.h"
 #include "source.h"
 #include "vision/vision.h"
@@ -35,7 +36,14 @@ struct Camera {
     auv_camera model{};
     double retry_min = 0.5, retry_max = 10;
 
-    // What the last command asked.
+    // What the mission's last CAMERA_CMD asked, and the operator's override of it
+    // (COMMAND "cameras": off keeps the camera off, on keeps it on, mission hands it back).
+    auv_camera_cmd_t asked{};
+    enum { FOLLOW_MISSION, OPERATOR_OFF, OPERATOR_ON } override_ = FOLLOW_MISSION;
+    auv_command_verifier *commands = nullptr;
+    auv_command_t_subscription_t *command_sub = nullptr;
+
+    // What the camera is doing.
     bool on = false;
     int8_t mode = AUV_CAMERA_CMD_T_MODE_OFF;
     double rate = 0;
