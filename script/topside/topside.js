@@ -31,7 +31,9 @@ function connect() {
   ws.onmessage = (ev) => {
     if (typeof ev.data === 'string') {
       const items = JSON.parse(ev.data);
-      for (const it of (Array.isArray(items) ? items : [items])) take(it);
+      for (const it of (Array.isArray(items) ? items : [items])) {
+        try { take(it); } catch (e) { console.error('topside: a message the page could not show', it, e); }
+      }
     } else {
       takeFrame(ev.data);
     }
@@ -59,6 +61,7 @@ function take(it) {
   if ((c === 'STATE' || c === 'HEARTBEAT') && (S.now === null || it.u > S.now)) S.now = it.u;
   switch (c) {
     case 'STATE':
+      if (m.position[0] === null || m.position[1] === null) break; // not a number: nothing to draw
       S.state = m; S.states.push(m);
       if (!S.track.length || m.utime - S.track[S.track.length - 1][0] >= 5e5)
         S.track.push([m.utime, m.position[0], m.position[1], m.position[2]]);
@@ -177,7 +180,7 @@ function takeFrame(buf) {
   const bins = m.detections.filter((d) => d.kind === 'bin').length;
   box.querySelector('.info').textContent = cam + ': frame ' + m.sequence + ' at ' + secs(m.utime).toFixed(1) + ' s, ' +
     m.width + '×' + m.height + ', ' + bins + (bins === 1 ? ' bin' : ' bins') + ' detected, vision ' +
-    m.vision_ms.toFixed(1) + ' ms';
+    fix(m.vision_ms, 1) + ' ms';
   box.dataset.detections = String(m.detections.length);
   box.dataset.sequence = String(m.sequence);
 }
@@ -192,12 +195,14 @@ function drawDetections(canvas, m) {
     g.beginPath();
     d.corners_px.forEach((p, i) => (i ? g.lineTo : g.moveTo).call(g, p[0] * sx, p[1] * sy));
     g.closePath(); g.stroke();
-    g.fillText(d.kind + ' ' + d.score.toFixed(2), d.center_px[0] * sx + 4, d.center_px[1] * sy - 4);
+    g.fillText(d.kind + ' ' + fix(d.score, 2), d.center_px[0] * sx + 4, d.center_px[1] * sy - 4);
   }
 }
 
 // ---------------------------------------------------------------- panels
 
+// A number that may be null (NaN on the bus), fixed to n places.
+function fix(v, n) { return v === null || v === undefined ? '–' : v.toFixed(n); }
 function secs(u) { return S.t0 === null || u === null ? 0 : (u - S.t0) / 1e6; }
 function esc(s) { return String(s).replace(/[&<>]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;' }[c])); }
 
@@ -238,9 +243,9 @@ function renderHealth() {
 function renderPose() {
   const s = S.state;
   if (!s) { $('pose').textContent = 'no state yet'; return; }
-  const deg = s.heading * 180 / Math.PI;
-  $('pose').textContent = 't ' + secs(s.utime).toFixed(1) + ' s  x ' + s.position[0].toFixed(2) + '  y ' +
-    s.position[1].toFixed(2) + '  depth ' + s.depth.toFixed(2) + ' m  heading ' + deg.toFixed(0) + '°' +
+  const deg = s.heading === null ? null : s.heading * 180 / Math.PI;
+  $('pose').textContent = 't ' + secs(s.utime).toFixed(1) + ' s  x ' + fix(s.position[0], 2) + '  y ' +
+    fix(s.position[1], 2) + '  depth ' + fix(s.depth, 2) + ' m  heading ' + fix(deg, 0) + '°' +
     (s.position_valid ? '' : '  (position not known)');
   $('pose').dataset.utime = String(s.utime);
   $('clock').textContent = 't = ' + secs(S.now).toFixed(1) + ' s';
@@ -382,17 +387,17 @@ function drawPlots() {
 // ---------------------------------------------------------------- the loop
 
 function frame() {
+  requestAnimationFrame(frame); // first: a panel that throws must not stop the drawing
   if (S.dirty) {
     S.dirty = false;
     drawMap(); drawPlots(); renderPose(); renderHealth();
     if (S.state && S.state.utime !== S.lastDrawnUtime) {
-      // When each state was drawn (wall clock, us): make bench-topside's latency.
+      // When each state was drawn (wall clock, us) and where: bench-topside's latency, the tests.
       S.lastDrawnUtime = S.state.utime;
-      S.drawn.push([S.state.utime, Date.now() * 1000]);
+      S.drawn.push([S.state.utime, Date.now() * 1000, S.state.position[0], S.state.position[1]]);
       if (S.drawn.length > 5000) S.drawn.splice(0, 1000);
     }
   }
-  requestAnimationFrame(frame);
 }
 
 // ---------------------------------------------------------------- controls
