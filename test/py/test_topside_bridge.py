@@ -11,38 +11,10 @@ import threading
 import time
 
 import lcm
-import numpy as np
 import pytest
 
 import auv
-from topsidekit import Bridge, key_set, make_key
-
-
-def state(utime, x):
-    s = auv.vehicle_state_t()
-    s.utime = utime
-    s.position = [x, 0.5 * x, -1.0]
-    s.velocity = [0.0, 0.0, 0.0]
-    s.depth = 1.0
-    s.position_valid = s.heading_valid = s.depth_valid = True
-    return s
-
-
-def frame(camera, seq, jpeg):
-    f = auv.frame_event_t()
-    f.utime = int(time.time() * 1e6)
-    f.camera, f.sequence, f.width, f.height, f.channels, f.encoding = camera, seq, 640, 480, 3, 'jpeg'
-    f.data = jpeg
-    f.size = len(jpeg)
-    return f
-
-
-def noise_jpeg(seed=1):
-    import cv2
-    img = np.random.default_rng(seed).integers(0, 255, (480, 640, 3), dtype=np.uint8)
-    ok, buf = cv2.imencode('.jpg', img, [cv2.IMWRITE_JPEG_QUALITY, 60])
-    assert ok
-    return buf.tobytes()
+from topsidekit import Bridge, frame, key_set, make_key, noise_jpeg, state
 
 
 class Page:
