@@ -6,6 +6,7 @@
 #   make run        the simulated mission, end to end
 #   make bench-lcm  LCM round-trip latency on this machine (the floor for later latency figures)
 #   make spy        lcm-spy with every project channel decoded
+#   make topside    the topside console (a web page) on the live bus
 #   make fuzz       libFuzzer targets (FUZZ_SECONDS of CPU each, default 600; FUZZ_JOBS at once)
 #   make deps       only the set-up: Debian packages, .venv/, the multicast route
 #   make clean
@@ -82,11 +83,13 @@ JAR       := $(BUILD)/share/auv-lcmtypes.jar
 LOGGER_QUEUE := $(BUILD)/lib/auv-logger-queue.so
 
 .PHONY: all build-all deps test test-unit test-py run bench-lcm spy fuzz fuzz-build clean \
-        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot test-faults
+        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot test-faults \
+        topside bench-topside
 
 # Public targets run the set-up, then a second make that sees the installed
 # packages when it parses (pkg-config is read then).
-all test run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind spy fuzz replay test-faults: deps
+all test run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind spy fuzz replay test-faults \
+  topside bench-topside: deps
 deps:
 	@script/deps
 all:
@@ -195,8 +198,13 @@ spy:
 	@$(MAKE) --no-print-directory build-all
 	script/auv-spy
 
+# The topside console on the live bus (docs/topside.md): http://127.0.0.1:8470/
+topside:
+	@$(MAKE) --no-print-directory build-all
+	$(PYTHON) script/auv-topside
+
 # Each benchmark is a program in bench/<name>/run, given the build folder.
-bench-control bench-sim bench-vision bench-sensors bench-load:
+bench-control bench-sim bench-vision bench-sensors bench-load bench-topside:
 	@$(MAKE) --no-print-directory build-all
 	$(PYTHON) bench/$(subst bench-,,$@)/run --build $(BUILD)
 # The demo mission with our processes under valgrind's memcheck (script/valgrind-mission).

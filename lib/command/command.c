@@ -111,7 +111,8 @@ auv_command_verifier *auv_command_verifier_for(auv_proc *p)
     char *counter = key && *key ? g_strdup_printf("%s.%s.counter", key, auv_proc_name(p)) : NULL;
     auv_command_verifier *v = auv_command_verifier_new(key, counter);
     g_free(counter);
-    if (!v->key_len) auv_warn("topside.key_file", "%s: commands from the console will be refused", v->key_problem);
+    /* Not a warning: most runs have no console; each refused command is an error. */
+    if (!v->key_len) auv_info("%s: commands from the console will be refused", v->key_problem);
     return v;
 }
 

@@ -30,7 +30,8 @@ import auv as auvmsg
 
 PAGE_DIR = auvtools.ROOT / 'script' / 'topside'
 FRAME_CHANNELS = ('FRAME_FRONT', 'FRAME_DOWN')
-# Every channel the page shows, with its type. The arming state has a panel waiting:
+# Every channel the page shows, with its type (DEPTH is not one: the state has the
+# depth, and each message heard costs the bridge). The arming state has a panel waiting:
 # when the vehicle-operations issue adds its status message, its channel goes here as
 # ARMING (the page shows any message on ARMING field by field; until one comes, "no
 # arming state on the bus").
@@ -38,15 +39,21 @@ CHANNELS = {
     'STATE': auvmsg.vehicle_state_t, 'HEARTBEAT': auvmsg.heartbeat_t, 'ERROR': auvmsg.log_entry_t,
     'BEHAVIOR_EVENT': auvmsg.behavior_event_t, 'THRUST': auvmsg.thrust_t, 'PING': auvmsg.ping_t,
     'WAYPOINT': auvmsg.waypoint_t, 'DROPPER': auvmsg.dropper_t, 'DROPPER_STATUS': auvmsg.dropper_t,
-    'SIM_TRUTH': auvmsg.sim_truth_t, 'COMMAND': auvmsg.command_t, 'DEPTH': auvmsg.depth_t,
+    'SIM_TRUTH': auvmsg.sim_truth_t, 'COMMAND': auvmsg.command_t,
     'FRAME_FRONT': auvmsg.frame_event_t, 'FRAME_DOWN': auvmsg.frame_event_t,
 }
 if hasattr(auvmsg, 'arming_t'):
     CHANNELS['ARMING'] = auvmsg.arming_t
 # Streams: many a second, only the recent ones matter; a slow client loses the oldest.
-STREAM = {'STATE', 'THRUST', 'SIM_TRUTH', 'DEPTH', 'PING'}
+STREAM = {'STATE', 'THRUST', 'SIM_TRUTH', 'PING'}
 # Fields the page never uses (large, or raw).
 SKIP = {'HEARTBEAT': (), 'COMMAND': ('hmac',), 'FRAME_FRONT': ('data',), 'FRAME_DOWN': ('data',)}
+# Streams a page needs no faster than this (message time, us): the plots and the
+# truth at 10 Hz. STATE is never thinned (the map and the latency).
+STREAM_PERIOD_US = {'SIM_TRUTH': 100000, 'THRUST': 100000}
+# A page's messages are gathered this long (wall s) into one send: fewer sends, a
+# little latency.
+COALESCE_S = 0.02
 STREAM_QUEUE, EVENT_QUEUE = 300, 2000
 HISTORY_S = 60.0
 COMMANDS = {'abort': ('',), 'start': ('',), 'cameras': ('on', 'off', 'mission', 'front on', 'front off',
@@ -193,6 +200,7 @@ class Client:
         try:
             while True:
                 await self.wake.wait()
+                await asyncio.sleep(COALESCE_S)
                 self.wake.clear()
                 while self.first or self.events or self.stream or self.frames:
                     if self.first:
@@ -270,6 +278,7 @@ class Feed:
     def __init__(self, frame_rate):
         self.thin = Thinner(frame_rate)
         self.health = Health()
+        self.last_stream = {}
         self.reset()
         self.undecodable = 0
 
@@ -292,6 +301,12 @@ class Feed:
             return []
         if channel in FRAME_CHANNELS and thin and not self.thin.due(channel):
             return []
+        period = STREAM_PERIOD_US.get(channel) if thin else None
+        if period:
+            u, last = utime_of(data), self.last_stream.get(channel)
+            if u is not None and last is not None and 0 <= u - last < period:
+                return []
+            self.last_stream[channel] = u
         try:
             msg = t.decode(data)
         except Exception:
@@ -354,6 +369,7 @@ class Hub:
         self.clients = set()
         self.signer = signer
         self.handled = 0
+        self.counts = {}
         for ch in CHANNELS:
             self.lc.subscribe(ch, self.on_message).set_queue_capacity(1000)
 
@@ -367,6 +383,7 @@ class Hub:
 
     def on_message(self, channel, data):
         self.handled += 1
+        self.counts[channel] = self.counts.get(channel, 0) + 1
         for kind, payload in self.feed.take(channel, data):
             for c in self.clients:
                 if kind == 'frame':
@@ -470,8 +487,7 @@ class Player:
         self.pending = None
         self.client.stream.clear()
         self.client.events.clear()
-        self.client.frames.clear()
-        self.client.first = []
+        self.client.frames.clear()  # (an unsent batch stays: the page reads the reset after it)
         items = [json.dumps({'t': 'reset', 'time': utime}),
                  json.dumps({'t': 'track', 'track': [p for p in self.index.track if p[0] <= utime],
                              'truth': [p for p in self.index.truth_track if p[0] <= utime]})]
@@ -572,6 +588,7 @@ class Server:
     def stats(self):
         return {'mode': 'playback' if self.log_index else 'live',
                 'handled': self.hub.handled if self.hub else None,
+                'counts': self.hub.counts if self.hub else None,
                 'bad_inputs': self.bad_inputs,
                 'clients': [c.stats() for c in self.clients]}
 

@@ -182,3 +182,13 @@ def test_playback_scrubs_to_the_pose_recorded_there(live):
         assert not page.locator('#abort').is_enabled()  # nothing to command in a playback
     finally:
         bridge.stop()
+
+
+def test_the_aborted_run_replays_identically(live):
+    """The abort went through the behavior's ticks: a replay of the log decides the same
+    (the refused commands too: never named by a tick, never acted on)."""
+    live.finish()
+    p = subprocess.run([sys.executable, os.path.join(ROOT, 'script', 'auv-replay'), str(live.run_dir / 'mission.lcmlog')],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert p.stdout.startswith('identical (')
