@@ -37,6 +37,7 @@
 
 #include <auv_altitude_t.h>
 #include <auv_camera_cmd_t.h>
+#include <auv_command_t.h>
 #include <auv_dac_in_t.h>
 #include <auv_depth_t.h>
 #include <auv_dropper_t.h>
@@ -106,6 +107,8 @@ static const entry g_entries[] = {
     {P_propulsion, "DAC_IN", __auv_dac_in_t_get_hash},
     {P_sim, "CAMERA_CMD", __auv_camera_cmd_t_get_hash},
     {P_sim, "SIM_FAULT", __auv_sim_fault_t_get_hash},
+    {P_behavior, "COMMAND", __auv_command_t_get_hash},
+    {P_camera, "COMMAND", __auv_command_t_get_hash},
 };
 #define N_ENTRIES (sizeof g_entries / sizeof g_entries[0])
 
