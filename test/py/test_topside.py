@@ -68,9 +68,8 @@ class Live:
 
 @pytest.fixture(scope='module')
 def live(tmp_path_factory):
-    import itertools
-    port = next(itertools.count(31500 + os.getpid() % 400))
-    session = Live(tmp_path_factory.mktemp('topside'), 'udpm://239.255.76.67:%d?ttl=0' % port)
+    from conftest import _ports  # the module's own bus, from the ports lcm_url hands out
+    session = Live(tmp_path_factory.mktemp('topside'), 'udpm://239.255.76.67:%d?ttl=0' % next(_ports))
     yield session
     session.close()
 
