@@ -128,7 +128,7 @@ function bridge(it) {
       if (it.mode === 'live' && !it.commands) notice('commands off: ' + it.command_problem, 'warn');
       if (it.mode === 'playback') {
         $('timeline').hidden = false;
-        $('scrub').min = it.start; $('scrub').max = it.end; $('scrub').step = 100000;
+        $('scrub').min = it.start; $('scrub').max = it.end; $('scrub').step = 'any'; // any time, not steps from the start
         S.t0 = it.start;
       }
       renderArming();
