@@ -113,16 +113,21 @@ class Signer:
         self.key_file = expand(key_file)
         self.key = None
         self.problem = None
+        self.made = False
         if not self.key_file:
             self.problem = 'topside.key_file is not set: commands cannot be signed'
             return
         path = pathlib.Path(self.key_file)
         if not path.exists() and make:
-            path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
-            fd = os.open(str(path), os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-            os.write(fd, (secrets.token_hex(32) + '\n').encode())
-            os.close(fd)
-            self.made = True
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+                fd = os.open(str(path), os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+                os.write(fd, (secrets.token_hex(32) + '\n').encode())
+                os.close(fd)
+                self.made = True
+            except OSError as e:
+                self.problem = 'no key: cannot make %s: %s' % (self.key_file, e.strerror)
+                return
         try:
             key = path.read_bytes().rstrip(b'\r\n\t ')
         except OSError as e:
