@@ -39,7 +39,9 @@ PKGS := lcm glib-2.0 libmodbus opencv4 eigen3 cmocka
 # System headers as -isystem so their warnings never fail our build.
 PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags $(PKGS) 2>/dev/null))
 OPENCV_LIBS := -lopencv_videoio -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
-LDLIBS = -Wl,--as-needed $(OPENCV_LIBS) -lmodbus -llcm -lglib-2.0 -lcmocka -lutil -lpthread -lm
+# lib/proc wraps liblcm's subscribe and publish (the journal and its replay, lib/proc/proc.h).
+LCM_WRAP := -Wl,--wrap=lcm_subscribe,--wrap=lcm_unsubscribe,--wrap=lcm_publish
+LDLIBS = $(LCM_WRAP) -Wl,--as-needed $(OPENCV_LIBS) -lmodbus -llcm -lglib-2.0 -lz -lcmocka -lutil -lpthread -lm
 
 # One warning list for C and C++.
 WARN := -Wall -Wextra -Wshadow -Wformat=2 -Wundef -Wpointer-arith -Wwrite-strings \

@@ -20,6 +20,17 @@ static struct {
     atomic_bool ready;
 } g_clock;
 
+static _Thread_local bool g_held;
+static _Thread_local int64_t g_held_at;
+
+void auv_clock_hold(int64_t t)
+{
+    g_held_at = t;
+    g_held = true;
+}
+
+void auv_clock_release(void) { g_held = false; }
+
 static int64_t read_clock(clockid_t id)
 {
     struct timespec ts;
@@ -99,6 +110,7 @@ int auv_clock_init_from_env(char *err, unsigned errlen)
 
 int64_t auv_clock_now(void)
 {
+    if (g_held) return g_held_at;
     return auv_clock_at_wall(auv_clock_wall_us());
 }
 

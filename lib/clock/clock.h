@@ -51,6 +51,13 @@ void auv_clock_set_replay(bool on);
 /* Replay mode: advance time to utime if it is later than now (never backwards). */
 void auv_clock_observe(int64_t utime);
 
+/* The time of the event being handled: while held, now() on this thread returns t.
+ * lib/proc holds it for each dispatch (a message, a timer, a device's input), so
+ * that everything a handler computes and stamps is of one instant, the instant its
+ * journal records (docs/running.md, Replay): a replay then gives the same values. */
+void auv_clock_hold(int64_t t);
+void auv_clock_release(void);
+
 /* now - then in microseconds, saturated to the int64 range: a time taken from a
  * message may be anything, and the difference must not overflow. */
 int64_t auv_clock_since(int64_t now, int64_t then);

@@ -5,19 +5,26 @@
 
 #include <auv_heartbeat_t.h>
 #include <errno.h>
+#include <lcm/eventlog.h>
 #include <poll.h>
 #include <pthread.h>
+#include <regex.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #define MAX_FDS 16
 #define MAX_TIMERS 16
 #define MAX_COUNTERS 32
 #define MAX_OVERRIDES 64
 #define PROC_RECV_BUF (8 << 20)
+#define MAX_DEVICES 4
+#define MAX_READS 8
+#define MAX_PROCS 16
+#define MAX_SUBS 64
 
 typedef struct {
     int fd;
@@ -25,6 +32,16 @@ typedef struct {
     auv_proc_fd_fn fn;
     void *user;
 } fd_watch;
+
+typedef struct {
+    char label[32];
+    auv_proc_device_fn fn;
+    void *user;
+    /* replay: synchronous reads recorded for this device, taken in order */
+    uint8_t *reads[MAX_READS];
+    size_t read_len[MAX_READS];
+    int n_reads;
+} device;
 
 typedef struct {
     bool used;
@@ -53,7 +70,25 @@ struct auv_proc {
     int exit_status;
     bool stop;
     bool log_input; /* LCM reads a log file (replay): nothing is published on it, its end ends the run */
+    /* The journal (live): what drove this process, when (docs/running.md, Replay). */
+    lcm_eventlog_t *journal;
+    uint64_t handle_gen, journaled_gen; /* one record per message, however many subscriptions */
+    /* Replay of a journal: its input (--replay-in) and where the outputs go (--replay-out). */
+    const char *replay_in, *replay_out;
+    lcm_eventlog_t *outputs;
+    lcm_eventlog_t *input;
+    device devices[MAX_DEVICES];
+    int n_devices;
 };
+
+static auv_proc *g_procs[MAX_PROCS]; /* the processes of this program, to find one by its lcm_t */
+
+static auv_proc *proc_of(const lcm_t *lcm)
+{
+    for (int i = 0; i < MAX_PROCS; i++)
+        if (g_procs[i] && g_procs[i]->lcm == lcm) return g_procs[i];
+    return NULL;
+}
 
 /* The only thing the signal handler touches. */
 static volatile sig_atomic_t g_signalled;
@@ -61,6 +96,313 @@ static volatile sig_atomic_t g_signalled;
 static void on_signal(int sig)
 {
     g_signalled = sig;
+}
+
+/* ---------------------------------------------------------------- the journal
+ * An LCM event log, <run>/<name>.journal, of what drove the process, each event
+ * stamped with the clock at its dispatch (held for the whole dispatch):
+ *   @start        the start (data: the arguments, NUL-separated)
+ *   @lcm/CHANNEL  a message handled (data: its CRC-32 and length, big-endian
+ *                 uint32 each; the message itself is in mission.lcmlog)
+ *   @timer        a timer ran (data: its id, big-endian int32)
+ *   @dev/LABEL    bytes a device gave (a serial line's read)
+ *   @read/LABEL   what a synchronous read inside the next dispatch returned
+ *   @write/LABEL  what the process wrote to a device (an output, compared)
+ *   @end          the loop ended (what the process does after is of this time)
+ * Dispatch records are written when the dispatch is over, so that the reads made
+ * inside it come first, as a replay needs them. */
+
+static void journal_event(lcm_eventlog_t *log, const char *channel, const void *data, size_t len, int64_t t)
+{
+    lcm_eventlog_event_t ev = {
+        .timestamp = t,
+        .channellen = (int32_t)strlen(channel),
+        .datalen = (int32_t)len,
+        .channel = (char *)channel,
+        .data = (void *)data,
+    };
+    if (lcm_eventlog_write_event(log, &ev) == 0) fflush(log->f);
+}
+
+static void journal(auv_proc *p, const char *channel, const void *data, size_t len)
+{
+    if (p->journal) journal_event(p->journal, channel, data, len, auv_clock_now());
+}
+
+static void put_be32(uint8_t *b, uint32_t v)
+{
+    b[0] = (uint8_t)(v >> 24);
+    b[1] = (uint8_t)(v >> 16);
+    b[2] = (uint8_t)(v >> 8);
+    b[3] = (uint8_t)v;
+}
+
+static uint32_t get_be32(const uint8_t *b)
+{
+    return (uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | b[3];
+}
+
+static void journal_prefixed(auv_proc *p, const char *prefix, const char *label, const void *data, size_t len)
+{
+    char channel[300];
+    snprintf(channel, sizeof channel, "%s%s", prefix, label);
+    journal(p, channel, data, len);
+}
+
+static device *find_device(auv_proc *p, const char *label)
+{
+    for (int i = 0; i < p->n_devices; i++)
+        if (!strcmp(p->devices[i].label, label)) return &p->devices[i];
+    return NULL;
+}
+
+static device *add_device(auv_proc *p, const char *label)
+{
+    device *d = find_device(p, label);
+    if (d || p->n_devices == MAX_DEVICES) return d;
+    d = &p->devices[p->n_devices++];
+    memset(d, 0, sizeof *d);
+    snprintf(d->label, sizeof d->label, "%s", label);
+    return d;
+}
+
+bool auv_proc_replaying(const auv_proc *p) { return p->replay_in != NULL; }
+
+void auv_proc_device_input(auv_proc *p, const char *label, const void *data, size_t len)
+{
+    if (!p->replay_in) journal_prefixed(p, "@dev/", label, data, len);
+}
+
+int auv_proc_replay_device(auv_proc *p, const char *label, auv_proc_device_fn fn, void *user)
+{
+    device *d = add_device(p, label);
+    if (!d) return -1;
+    d->fn = fn;
+    d->user = user;
+    return 0;
+}
+
+void auv_proc_device_read(auv_proc *p, const char *label, const void *data, size_t len)
+{
+    if (!p->replay_in) journal_prefixed(p, "@read/", label, data, len);
+}
+
+long auv_proc_replay_read(auv_proc *p, const char *label, void *buf, size_t cap)
+{
+    device *d = find_device(p, label);
+    if (!d || !d->n_reads) return -1;
+    size_t n = d->read_len[0] < cap ? d->read_len[0] : cap;
+    memcpy(buf, d->reads[0], n);
+    free(d->reads[0]);
+    memmove(d->reads, d->reads + 1, (size_t)(d->n_reads - 1) * sizeof *d->reads);
+    memmove(d->read_len, d->read_len + 1, (size_t)(d->n_reads - 1) * sizeof *d->read_len);
+    d->n_reads--;
+    return (long)n;
+}
+
+void auv_proc_device_write(auv_proc *p, const char *label, const void *data, size_t len)
+{
+    char channel[300];
+    snprintf(channel, sizeof channel, "@write/%s", label);
+    if (p->replay_in) {
+        if (p->outputs) journal_event(p->outputs, channel, data, len, auv_clock_now());
+    } else {
+        journal(p, channel, data, len);
+    }
+}
+
+static void open_journal(auv_proc *p, int argc, char **argv)
+{
+    const char *dir = getenv("AUV_RUN_DIR"), *on = getenv("AUV_JOURNAL");
+    if (!dir || !*dir || (on && !strcmp(on, "0")) || p->log_input) return;
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%s.journal", dir, p->name);
+    p->journal = lcm_eventlog_create(path, "a");
+    if (!p->journal) {
+        auv_warn(path, "cannot write the journal (%s): this run cannot be replayed into %s", strerror(errno),
+                 p->name);
+        return;
+    }
+    size_t len = 0;
+    for (int i = 0; i < argc; i++) len += strlen(argv[i]) + 1;
+    char *args = malloc(len ? len : 1);
+    if (!args) return;
+    size_t at = 0;
+    for (int i = 0; i < argc; i++) {
+        size_t n = strlen(argv[i]) + 1;
+        memcpy(args + at, argv[i], n);
+        at += n;
+    }
+    journal(p, "@start", args, len);
+    free(args);
+}
+
+/* Replay: the clock is the journal's, the first event (@start) the start. */
+static int start_replay(auv_proc *p, char *err, size_t errlen)
+{
+    lcm_eventlog_t *in = lcm_eventlog_create(p->replay_in, "r");
+    if (!in) {
+        snprintf(err, errlen, "%s: cannot read the replay's input: %s", p->replay_in, strerror(errno));
+        return -1;
+    }
+    lcm_eventlog_event_t *ev = lcm_eventlog_read_next_event(in);
+    if (!ev || strcmp(ev->channel, "@start")) {
+        snprintf(err, errlen, "%s: not a replay input (its first event is not @start)", p->replay_in);
+        if (ev) lcm_eventlog_free_event(ev);
+        lcm_eventlog_destroy(in);
+        return -1;
+    }
+    auv_clock_set_replay(true);
+    auv_clock_observe(ev->timestamp);
+    auv_clock_hold(ev->timestamp);
+    lcm_eventlog_free_event(ev);
+    p->input = in;
+    if (p->replay_out) {
+        p->outputs = lcm_eventlog_create(p->replay_out, "w");
+        if (!p->outputs) {
+            snprintf(err, errlen, "%s: cannot write the replay's outputs: %s", p->replay_out, strerror(errno));
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static void run_timer(auv_proc *p, int id);
+
+/* Replay: a journal's own events (@timer, @dev, @read, @end), at their time. */
+static void on_journal_event(auv_proc *p, const char *channel, const lcm_recv_buf_t *rbuf)
+{
+    const uint8_t *data = rbuf->data;
+    if (!strcmp(channel, "@timer")) {
+        if (rbuf->data_size == 4) run_timer(p, (int)(int32_t)get_be32(data));
+    } else if (!strcmp(channel, "@end")) {
+        auv_proc_stop(p, 0);
+    } else if (!strncmp(channel, "@dev/", 5) || !strncmp(channel, "@read/", 6)) {
+        bool read = channel[1] == 'r';
+        device *d = find_device(p, channel + (read ? 6 : 5));
+        if (!d) {
+            auv_warn(channel, "the replay has input for a device this process did not open: ignored");
+        } else if (!read) {
+            if (d->fn) d->fn(p, data, rbuf->data_size, d->user);
+        } else if (d->n_reads < MAX_READS && (d->reads[d->n_reads] = malloc(rbuf->data_size ? rbuf->data_size : 1))) {
+            memcpy(d->reads[d->n_reads], data, rbuf->data_size);
+            d->read_len[d->n_reads++] = rbuf->data_size;
+        }
+    }
+}
+
+/* ---------------------------------------------------------------- LCM, wrapped
+ * Every program linking lib/proc is linked with --wrap=lcm_subscribe,
+ * --wrap=lcm_unsubscribe and --wrap=lcm_publish (the Makefile's LDLIBS), so that
+ * the generated auv_*_subscribe and _publish go through here: a message handled is
+ * journaled (live) or handled at its journaled time (replay), and a replay's
+ * publications go to its outputs instead of the bus. Other lcm_t (not a process's)
+ * pass straight through. */
+lcm_subscription_t *__real_lcm_subscribe(lcm_t *lcm, const char *channel, lcm_msg_handler_t handler, void *user);
+int __real_lcm_unsubscribe(lcm_t *lcm, lcm_subscription_t *sub);
+int __real_lcm_publish(lcm_t *lcm, const char *channel, const void *data, unsigned int len);
+lcm_subscription_t *__wrap_lcm_subscribe(lcm_t *lcm, const char *channel, lcm_msg_handler_t handler, void *user);
+int __wrap_lcm_unsubscribe(lcm_t *lcm, lcm_subscription_t *sub);
+int __wrap_lcm_publish(lcm_t *lcm, const char *channel, const void *data, unsigned int len);
+
+typedef struct {
+    auv_proc *p;
+    lcm_msg_handler_t handler;
+    void *user;
+    lcm_subscription_t *sub;
+    regex_t channel; /* as LCM matches it: the whole name */
+} wrapped_sub;
+
+static wrapped_sub *g_subs[MAX_SUBS];
+
+static void on_wrapped(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    wrapped_sub *w = user;
+    auv_proc *p = w->p;
+    w->handler(rbuf, channel, w->user);
+    if (p->journal && p->journaled_gen != p->handle_gen) {
+        p->journaled_gen = p->handle_gen;
+        uint8_t ref[8];
+        put_be32(ref, (uint32_t)crc32(0L, rbuf->data, rbuf->data_size));
+        put_be32(ref + 4, rbuf->data_size);
+        journal_prefixed(p, "@lcm/", channel, ref, sizeof ref);
+    }
+}
+
+lcm_subscription_t *__wrap_lcm_subscribe(lcm_t *lcm, const char *channel, lcm_msg_handler_t handler, void *user)
+{
+    auv_proc *p = proc_of(lcm);
+    if (!p) return __real_lcm_subscribe(lcm, channel, handler, user);
+    for (int i = 0; i < MAX_SUBS; i++) {
+        if (g_subs[i]) continue;
+        wrapped_sub *w = malloc(sizeof *w);
+        if (!w) return NULL;
+        *w = (wrapped_sub){.p = p, .handler = handler, .user = user};
+        char re[300];
+        snprintf(re, sizeof re, "^(%s)$", channel);
+        if (regcomp(&w->channel, re, REG_EXTENDED | REG_NOSUB)) {
+            free(w);
+            return NULL;
+        }
+        w->sub = __real_lcm_subscribe(lcm, channel, on_wrapped, w);
+        if (!w->sub) {
+            regfree(&w->channel);
+            free(w);
+            return NULL;
+        }
+        g_subs[i] = w;
+        return w->sub;
+    }
+    auv_error(channel, "more than %d subscriptions: this one is not journaled", MAX_SUBS);
+    return __real_lcm_subscribe(lcm, channel, handler, user);
+}
+
+int __wrap_lcm_unsubscribe(lcm_t *lcm, lcm_subscription_t *sub)
+{
+    for (int i = 0; i < MAX_SUBS; i++) {
+        if (g_subs[i] && g_subs[i]->sub == sub) {
+            regfree(&g_subs[i]->channel);
+            free(g_subs[i]);
+            g_subs[i] = NULL;
+            break;
+        }
+    }
+    return __real_lcm_unsubscribe(lcm, sub);
+}
+
+/* Replay: the next event of the input, at its time, to the journal's own handling or
+ * to the process's subscriptions. 1 at the end of the input or when stopping. */
+static int replay_step(auv_proc *p)
+{
+    lcm_eventlog_event_t *ev = lcm_eventlog_read_next_event(p->input);
+    if (!ev) {
+        auv_info("end of the replay's input");
+        return 1;
+    }
+    auv_clock_observe(ev->timestamp);
+    auv_clock_hold(ev->timestamp);
+    lcm_recv_buf_t rbuf = {.data = ev->data, .data_size = (uint32_t)ev->datalen, .recv_utime = ev->timestamp,
+                           .lcm = p->lcm};
+    if (ev->channel[0] == '@') {
+        on_journal_event(p, ev->channel, &rbuf);
+    } else {
+        for (int i = 0; i < MAX_SUBS && !p->stop; i++) {
+            wrapped_sub *w = g_subs[i];
+            if (w && w->p == p && !regexec(&w->channel, ev->channel, 0, NULL, 0))
+                w->handler(&rbuf, ev->channel, w->user);
+        }
+    }
+    auv_clock_release();
+    lcm_eventlog_free_event(ev);
+    return p->stop || g_signalled;
+}
+
+int __wrap_lcm_publish(lcm_t *lcm, const char *channel, const void *data, unsigned int len)
+{
+    auv_proc *p = proc_of(lcm);
+    if (!p || !p->replay_in) return __real_lcm_publish(lcm, channel, data, len);
+    if (p->outputs) journal_event(p->outputs, channel, data, len, auv_clock_now());
+    return 0;
 }
 
 static void usage(const auv_proc_spec *spec, FILE *out)
@@ -71,6 +413,8 @@ static void usage(const auv_proc_spec *spec, FILE *out)
             "  --set SECTION.KEY=EXPR override a configuration value (repeatable)\n"
             "  --lcm-url URL          LCM provider (default $LCM_DEFAULT_URL, else udpm ttl=0)\n"
             "  --name NAME            process name for logs, heartbeat and config section (default %s)\n"
+            "  --replay-in FILE       replay: the input made from this process's journal (script/auv-replay)\n"
+            "  --replay-out FILE      replay: write what the process publishes to FILE (an LCM log)\n"
             "  --help                 this text\n%s",
             spec->name, spec->positional ? " [args...]" : "", spec->summary ? spec->summary : "", spec->name,
             spec->options_help ? spec->options_help : "");
@@ -99,7 +443,7 @@ auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *next = i + 1 < argc ? argv[i + 1] : NULL;
         bool takes_arg = !strcmp(a, "--config") || !strcmp(a, "--set") || !strcmp(a, "--lcm-url") ||
-                         !strcmp(a, "--name");
+                         !strcmp(a, "--name") || !strcmp(a, "--replay-in") || !strcmp(a, "--replay-out");
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(spec, stdout);
             *status = 0;
@@ -112,6 +456,8 @@ auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *
         if (!strcmp(a, "--config")) config_path = argv[++i];
         else if (!strcmp(a, "--lcm-url")) lcm_url = argv[++i];
         else if (!strcmp(a, "--name")) name = argv[++i];
+        else if (!strcmp(a, "--replay-in")) p->replay_in = argv[++i];
+        else if (!strcmp(a, "--replay-out")) p->replay_out = argv[++i];
         else if (!strcmp(a, "--set")) {
             if (n_overrides == MAX_OVERRIDES || !strchr(next, '=')) {
                 fprintf(stderr, "auv-%s: --set %s: expected SECTION.KEY=EXPR (at most %d)\n", spec->name, next,
@@ -141,6 +487,19 @@ auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *
         fprintf(stderr, "auv-%s: warning: %s\n", p->name, err);
     if (auv_log_open(p->name, err, sizeof err))
         fprintf(stderr, "auv-%s: warning: %s; logging to stderr only\n", p->name, err);
+    /* Everything the process does until its loop runs is of one instant: its start. */
+    auv_clock_hold(auv_clock_now());
+    char replay_url[1100];
+    if (p->replay_in) {
+        if (start_replay(p, err, sizeof err)) {
+            fprintf(stderr, "auv-%s: %s\n", p->name, err);
+            *status = 66;
+            goto fail;
+        }
+        /* The input is read here (replay_step); LCM is a bus of this process alone. */
+        snprintf(replay_url, sizeof replay_url, "memq://");
+        lcm_url = replay_url;
+    }
 
     if (config_path) {
         p->config = auv_config_load(config_path, overrides, n_overrides, err, sizeof err);
@@ -162,7 +521,7 @@ auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *
     /* Every process on a multicast bus receives every channel, camera frames included:
      * a receive buffer of a few MB keeps a burst of frames from crowding out the small
      * messages the process is waiting for. Linux caps it at net.core.rmem_max (make deps). */
-    char url_buf[1024];
+    char url_buf[1200];
     if (!strncmp(lcm_url, "udpm://", 7) && !strstr(lcm_url, "recv_buf_size=")) {
         snprintf(url_buf, sizeof url_buf, "%s%crecv_buf_size=%d", lcm_url, strchr(lcm_url, '?') ? '&' : '?',
                  PROC_RECV_BUF);
@@ -174,8 +533,16 @@ auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *
         *status = 69;
         goto fail;
     }
-    p->log_input = !strncmp(lcm_url, "file://", 7) && !strstr(lcm_url, "mode=w");
+    p->log_input = (!strncmp(lcm_url, "file://", 7) && !strstr(lcm_url, "mode=w")) || p->replay_in;
     if (!p->log_input) auv_log_set_lcm(p->lcm);
+    for (int i = 0; i < MAX_PROCS; i++) {
+        if (!g_procs[i]) {
+            g_procs[i] = p;
+            break;
+        }
+    }
+    if (!p->replay_in && !spec->no_journal)
+        open_journal(p, argc, argv);
 
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
@@ -205,6 +572,13 @@ fail:
 void auv_proc_free(auv_proc *p)
 {
     if (!p) return;
+    for (int i = 0; i < MAX_PROCS; i++)
+        if (g_procs[i] == p) g_procs[i] = NULL;
+    if (p->journal) lcm_eventlog_destroy(p->journal);
+    if (p->outputs) lcm_eventlog_destroy(p->outputs);
+    if (p->input) lcm_eventlog_destroy(p->input);
+    for (int i = 0; i < p->n_devices; i++)
+        for (int j = 0; j < p->devices[i].n_reads; j++) free(p->devices[i].reads[j]);
     if (p->lcm) {
         auv_log_set_lcm(NULL);
         lcm_destroy(p->lcm);
@@ -217,6 +591,7 @@ void auv_proc_free(auv_proc *p)
 
 lcm_t *auv_proc_lcm(auv_proc *p) { return p->lcm; }
 const char *auv_proc_name(const auv_proc *p) { return p->name; }
+const char *auv_proc_replay_out(const auv_proc *p) { return p->replay_out; }
 const auv_config *auv_proc_config(const auv_proc *p) { return p->config; }
 char **auv_proc_args(const auv_proc *p, int *argc)
 {
@@ -369,7 +744,9 @@ static int64_t run_due(auv_proc *p)
             t->next += t->period_us;
             /* After a stall, run once and start again from now rather than in a burst. */
             if (t->next <= now) t->next = now + t->period_us;
-            t->fn(p, t->user);
+            auv_clock_hold(now);
+            run_timer(p, i);
+            auv_clock_release();
             if (!t->used) continue;
             now = auv_clock_now();
         }
@@ -377,6 +754,18 @@ static int64_t run_due(auv_proc *p)
         if (w < wait) wait = w;
     }
     return wait < 0 ? 0 : wait;
+}
+
+static void run_timer(auv_proc *p, int id)
+{
+    if (id < 0 || id >= MAX_TIMERS || !p->timers[id].used) {
+        if (p->replay_in) auv_warn("@timer", "the journal runs timer %d, which this process does not have", id);
+        return;
+    }
+    p->timers[id].fn(p, p->timers[id].user);
+    uint8_t b[4];
+    put_be32(b, (uint32_t)id);
+    journal(p, "@timer", b, sizeof b);
 }
 
 /* One pass of the loop: due timers and heartbeat, then a wait of at most
@@ -388,6 +777,7 @@ static int run_pass(auv_proc *p, int64_t max_wait_us, const sigset_t *unblocked)
     struct pollfd pfds[MAX_FDS + 1];
     fd_watch watched[MAX_FDS];
     if (p->stop || g_signalled) return 1;
+    if (p->replay_in) return replay_step(p);
     int64_t wait_us = run_due(p);
     if (p->stop) return 1;
     if (max_wait_us >= 0 && wait_us > max_wait_us) wait_us = max_wait_us;
@@ -404,16 +794,25 @@ static int run_pass(auv_proc *p, int64_t max_wait_us, const sigset_t *unblocked)
         auv_clock_sleep(10000);
         return 0;
     }
-    if ((pfds[0].revents & POLLIN) && lcm_handle(p->lcm) != 0 && p->log_input) {
-        auv_info("end of the log");
-        return 1;
+    if (pfds[0].revents & POLLIN) {
+        p->handle_gen++;
+        auv_clock_hold(auv_clock_now());
+        int rc = lcm_handle(p->lcm);
+        auv_clock_release();
+        if (rc != 0 && p->log_input) {
+            auv_info("end of the log");
+            return 1;
+        }
     }
     for (int i = 0; i < n && !p->stop; i++) {
         if (!pfds[i + 1].revents) continue;
         /* Skip a watch removed by an earlier handler in this pass. */
         bool still = false;
         for (int j = 0; j < p->n_fds; j++) still |= p->fds[j].fd == watched[i].fd;
-        if (still) watched[i].fn(p, watched[i].fd, pfds[i + 1].revents, watched[i].user);
+        if (!still) continue;
+        auv_clock_hold(auv_clock_now());
+        watched[i].fn(p, watched[i].fd, pfds[i + 1].revents, watched[i].user);
+        auv_clock_release();
     }
     return p->stop || g_signalled;
 }
@@ -437,6 +836,7 @@ int auv_proc_run(auv_proc *p)
     sigdelset(&unblocked, SIGTERM);
     if (p->state == AUV_HEARTBEAT_T_STATE_STARTING) auv_proc_set_state(p, AUV_HEARTBEAT_T_STATE_OK, "ok");
     p->next_heartbeat_wall = 0;
+    auv_clock_release();
     if (g_driver) {
         int rc = g_driver(p);
         if (rc) p->exit_status = rc;
@@ -444,6 +844,9 @@ int auv_proc_run(auv_proc *p)
         while (!run_pass(p, -1, &unblocked)) {
         }
     }
+    /* What the process publishes on its way out is of the instant its loop ended. */
+    if (!p->replay_in) auv_clock_hold(auv_clock_now());
+    journal(p, "@end", "", 0);
     auv_proc_set_state(p, AUV_HEARTBEAT_T_STATE_STOPPING, "stopping");
     publish_heartbeat(p);
     if (g_signalled) auv_info("stopping on signal %d", (int)g_signalled);

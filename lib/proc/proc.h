@@ -26,6 +26,7 @@
 
 #include <lcm/lcm.h>
 #include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #ifdef __cplusplus
@@ -47,6 +48,7 @@ typedef struct {
     void *user;
     bool positional;           /* accept arguments that are not options (auv_proc_args) */
     bool needs_config;         /* fail at start when --config is missing */
+    bool no_journal;           /* not a process under test (the simulator, the log writer): no journal */
 } auv_proc_spec;
 
 /* Parses options, loads the configuration, opens the logs and LCM. On NULL, the
@@ -96,6 +98,27 @@ bool auv_proc_stopping(const auv_proc *p);
 typedef int (*auv_proc_driver_fn)(auv_proc *p);
 void auv_proc_set_driver(auv_proc_driver_fn fn);
 int auv_proc_step(auv_proc *p, int64_t max_wait_us);
+
+/* ---- Replay (docs/running.md, Replay). Live, under a run directory (AUV_RUN_DIR;
+ * AUV_JOURNAL=0 turns it off), every process journals what drove it, each with the
+ * clock at its dispatch: <run>/<name>.journal. Every message handled, timer run and
+ * device input, and the clock is held at the dispatch's instant while it runs, so
+ * that a replay of the journal (--replay-in, made by script/auv-replay) gives the
+ * same outputs. Handlers take input from devices through these calls. */
+bool auv_proc_replaying(const auv_proc *p);
+/* --replay-out, for a process that writes its replay's outputs itself (behavior). */
+const char *auv_proc_replay_out(const auv_proc *p);
+/* Bytes a device gave that drive the process (a serial line read when readable):
+ * journaled live. In replay the device is not opened; fn gets them instead. */
+typedef void (*auv_proc_device_fn)(auv_proc *p, const void *data, size_t len, void *user);
+void auv_proc_device_input(auv_proc *p, const char *label, const void *data, size_t len);
+int auv_proc_replay_device(auv_proc *p, const char *label, auv_proc_device_fn fn, void *user);
+/* What a synchronous read inside a handler returned (a register read): journaled
+ * live; in replay, taken back in order (length, or -1 when the journal has none). */
+void auv_proc_device_read(auv_proc *p, const char *label, const void *data, size_t len);
+long auv_proc_replay_read(auv_proc *p, const char *label, void *buf, size_t cap);
+/* What the process wrote to a device: journaled live, the replay's output in replay. */
+void auv_proc_device_write(auv_proc *p, const char *label, const void *data, size_t len);
 
 /* The heartbeat's state and status text (heartbeat_t STATE_ constants). */
 void auv_proc_set_state(auv_proc *p, int8_t state, const char *status);

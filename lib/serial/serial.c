@@ -229,6 +229,9 @@ static ssize_t read_some(serial_reader *r)
         return -1;
     }
     record_raw(r, auv_framer_tail(&r->framer), (size_t)n);
+    /* A live line's bytes drive the process: journaled (a recording is its own journal). */
+    if (!r->is_file)
+        auv_proc_device_input(r->p, r->spec.section, auv_framer_tail(&r->framer), (size_t)n);
     auv_framer_push(&r->framer, (size_t)n);
     return n;
 }
@@ -245,6 +248,22 @@ static void drain(serial_reader *r)
         r->spec.on_record(r->spec.user, st, rec, len);
     }
     count_garbage(r, r->framer.garbage_bytes - garbage);
+}
+
+/* Replay of a journal: the line's bytes as they were read, in the same pieces. */
+static void on_replayed_input(auv_proc *p, const void *data, size_t len, void *user)
+{
+    (void)p;
+    serial_reader *r = user;
+    const uint8_t *d = data;
+    while (len > 0) {
+        size_t space = auv_framer_space(&r->framer), n = len < space ? len : space;
+        memcpy(auv_framer_tail(&r->framer), d, n);
+        auv_framer_push(&r->framer, n);
+        drain(r);
+        d += n;
+        len -= n;
+    }
 }
 
 static void on_readable(auv_proc *p, int fd, short revents, void *user)
@@ -398,6 +417,8 @@ static void on_retry_tick(auv_proc *p, void *user)
 {
     (void)p;
     serial_reader *r = user;
+    if (auv_proc_replaying(p))
+        return;
     if (r->fd < 0 && !r->finished && auv_backoff_due(&r->backoff, auv_clock_now()))
         try_open(r);
 }
@@ -442,7 +463,7 @@ serial_reader *serial_reader_start(auv_proc *p, const serial_reader_spec *spec)
     if (!(r->rate_hz > 0.0))
         r->rate_hz = spec->default_rate_hz > 0.0 ? spec->default_rate_hz : 1.0;
     const char *output = auv_proc_string(p, key(spec, "output", k, sizeof k), "");
-    if (output && *output) {
+    if (output && *output && !auv_proc_replaying(p)) {
         snprintf(r->output, sizeof r->output, "%s", output);
         r->out_fd = open(output, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
         if (r->out_fd < 0)
@@ -458,6 +479,12 @@ serial_reader *serial_reader_start(auv_proc *p, const serial_reader_spec *spec)
     r->c_open_failures = auv_proc_counter(p, "open_failures");
     auv_backoff_init(&r->backoff, 500000, 10000000);
     r->retry_timer = auv_proc_add_timer(p, RETRY_TICK_US, on_retry_tick, r);
+    if (auv_proc_replaying(p)) {
+        /* The journal holds what the line gave: the device is not opened. */
+        auv_proc_replay_device(p, spec->section, on_replayed_input, r);
+        auv_info("%s: replaying its input from the journal", r->device);
+        return r;
+    }
     try_open(r);
     return r;
 }

@@ -31,13 +31,12 @@ static int on_option(void *user, const char *opt, const char *arg)
         o->check = true;
         return 1;
     }
-    if (!strcmp(opt, "--mission") || !strcmp(opt, "--replay-out") || !strcmp(opt, "--budget")) {
+    if (!strcmp(opt, "--mission") || !strcmp(opt, "--budget")) {
         if (!arg) {
             fprintf(stderr, "auv-behavior: %s needs a value\n", opt);
             return -1;
         }
         if (!strcmp(opt, "--mission")) o->mission = arg;
-        else if (!strcmp(opt, "--replay-out")) o->replay_out = arg;
         else o->budget = strtod(arg, NULL);
         return 2;
     }
@@ -193,7 +192,6 @@ int main(int argc, char **argv)
         .summary = "runs the mission: the script VM, its behaviors and their events",
         .options_help = "  --mission FILE.auv     the mission (default: behavior.mission in the configuration)\n"
                         "  --budget N             instructions per handler call (default behavior.budget)\n"
-                        "  --replay-out FILE      replay: write the decisions to FILE (an LCM log) instead of the bus\n"
                         "  --check                compile the mission with the vehicle's built-ins, report, exit\n",
         .option = on_option,
         .user = &o,
@@ -201,6 +199,8 @@ int main(int argc, char **argv)
     int status;
     auv_proc *p = auv_proc_start(argc, argv, &spec, &status);
     if (!p) return status;
+    /* --replay-out (lib/proc's): the decisions go to FILE (an LCM log) instead of the bus. */
+    o.replay_out = auv_proc_replay_out(p);
 
     mission m;
     memset(&m, 0, sizeof m);

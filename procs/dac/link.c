@@ -7,6 +7,26 @@
 #include <errno.h>
 #include <string.h>
 
+#define JOURNAL_LABEL "dac"
+
+/* A write as journaled: 'R' (registers) or 'C' (a coil), the address, the values; all big-endian. */
+static void journal_write(dac_link *l, char kind, int addr, const uint16_t *values, int n)
+{
+    uint8_t b[3 + 2 * (AUV_DAC_MAX_OUTPUTS + 1)];
+    int len = 3;
+    b[0] = (uint8_t)kind;
+    b[1] = (uint8_t)(addr >> 8);
+    b[2] = (uint8_t)addr;
+    for (int i = 0; i < n && i <= AUV_DAC_MAX_OUTPUTS; i++) {
+        b[len++] = (uint8_t)(values[i] >> 8);
+        b[len++] = (uint8_t)values[i];
+    }
+    if (l->proc)
+        auv_proc_device_write(l->proc, JOURNAL_LABEL, b, (size_t)len);
+}
+
+static bool replaying(const dac_link *l) { return l->proc && auv_proc_replaying(l->proc); }
+
 void dac_link_init(dac_link *l)
 {
     l->ctx = NULL;
@@ -45,6 +65,10 @@ bool dac_link_poll(dac_link *l)
 {
     if (l->connected)
         return true;
+    if (replaying(l)) {
+        l->connected = true;
+        return dac_link_zero_outputs(l) == 0;
+    }
     if (!auv_backoff_due(&l->retry, auv_clock_mono_us()))
         return false;
     char err[400];
@@ -79,6 +103,9 @@ int dac_link_write_outputs(dac_link *l, const uint16_t *regs)
 {
     if (!l->connected)
         return -1;
+    journal_write(l, 'R', l->map.ao_register, regs, l->map.n_outputs);
+    if (replaying(l))
+        return 0;
     if (modbus_write_registers(l->ctx, l->map.ao_register, l->map.n_outputs, regs) != l->map.n_outputs) {
         lost(l, "writing the analog outputs");
         return -1;
@@ -98,7 +125,11 @@ int dac_link_write_coil(dac_link *l, int coil, bool on)
 {
     if (!l->connected)
         return -1;
-    if (modbus_write_bit(l->ctx, coil, on ? 1 : 0) != 1) {
+    uint16_t v = on;
+    journal_write(l, 'C', coil, &v, 1);
+    if (replaying(l)) {
+        /* the coils as written, kept as live */
+    } else if (modbus_write_bit(l->ctx, coil, on ? 1 : 0) != 1) {
         lost(l, "writing a digital output");
         return -1;
     }
@@ -109,10 +140,37 @@ int dac_link_write_coil(dac_link *l, int coil, bool on)
     return 0;
 }
 
+static int read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply);
+
 int dac_link_read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply)
 {
     if (!l->connected)
         return -1;
+    const auv_dac_map *m = &l->map;
+    size_t n_bytes = (size_t)(m->n_inputs + 1) * sizeof(uint16_t);
+    uint16_t got[AUV_DAC_MAX_INPUTS + 1];
+    if (replaying(l)) {
+        /* What the module answered, as journaled; none: the read failed then. */
+        if (auv_proc_replay_read(l->proc, JOURNAL_LABEL, got, sizeof got) != (long)n_bytes) {
+            auv_warn(l->name, "the journal has no register read here (the module did not answer): link lost");
+            dac_link_close(l);
+            return -1;
+        }
+        memcpy(inputs, got, (size_t)m->n_inputs * sizeof *inputs);
+        *supply = got[m->n_inputs];
+        return 0;
+    }
+    if (read_inputs(l, inputs, supply))
+        return -1;
+    memcpy(got, inputs, (size_t)m->n_inputs * sizeof *inputs);
+    got[m->n_inputs] = *supply;
+    if (l->proc)
+        auv_proc_device_read(l->proc, JOURNAL_LABEL, got, n_bytes);
+    return 0;
+}
+
+static int read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply)
+{
     const auv_dac_map *m = &l->map;
     /* One request when the supply register follows the inputs (the default
      * map), two otherwise. */

@@ -8,6 +8,7 @@
 #include "modbus_link/modbus_link.h"
 
 #include "backoff/backoff.h"
+#include "proc/proc.h"
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -27,6 +28,10 @@ typedef struct dac_link {
     bool failing;            /* failed since the last connection: retries are not errors again */
 
     int64_t *reconnects, *errors; /* heartbeat counters */
+    /* The journal: every register read and write goes into it (auv_proc_device_read,
+     * _write); a replay of it answers the reads from it and never opens the module,
+     * which it takes as connected throughout. */
+    auv_proc *proc;
 } dac_link;
 
 /* Ready to connect at the first dac_link_poll. */

@@ -194,6 +194,7 @@ static int configure(dac_ctx *c, auv_proc *p)
         return -1;
     }
     dac_link_init(l);
+    l->proc = p;
     l->reconnects = auv_proc_counter(p, "reconnects");
     l->errors = auv_proc_counter(p, "link_errors");
     c->writes = auv_proc_counter(p, "writes");

@@ -130,6 +130,7 @@ int main(int argc, char **argv)
 {
     writer w = {.max_mb = 512, .in_fd = -1, .keep_open_fd = -1, .out_fd = -1};
     auv_proc_spec spec = {
+        .no_journal = true,
         .name = "logwriter",
         .summary = "carries lcm-logger's output from a FIFO to the run's LCM log, through a full disk",
         .options_help = "  --fifo PATH            the FIFO lcm-logger writes (made if missing)\n"

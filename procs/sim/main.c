@@ -57,6 +57,7 @@ int main(int argc, char **argv)
 {
     options opt = {0};
     auv_proc_spec spec = {
+        .no_journal = true,
         .name = "sim",
         .summary = "the simulated vehicle and pool: PD0 DVL, altimeter and acoustics on pseudo-terminals, "
                    "the DAC as a Modbus TCP server, camera frames, SIM_TRUTH",

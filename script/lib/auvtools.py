@@ -107,3 +107,54 @@ def truthy(v):
     if isinstance(v, str):
         return v.lower() in ('on', 'yes', 'true', '1')
     return bool(v)
+
+
+# ---------------------------------------------------------------- LCM logs
+def message_types():
+    """{packed fingerprint (the first 8 bytes of a message): class} for every auv type."""
+    import auv
+    out = {}
+    for name in dir(auv):
+        cls = getattr(auv, name)
+        if isinstance(cls, type) and hasattr(cls, '_get_packed_fingerprint'):
+            out[cls._get_packed_fingerprint()] = cls
+    return out
+
+
+class UnknownType(Exception):
+    """A message whose fingerprint is none of this build's types: it was made with other
+    message definitions (a changed type, an unknown one), and is never decoded."""
+
+
+def decode(data, types=None, channel='?'):
+    """Decodes a message by its fingerprint; UnknownType names the channel and the fingerprint."""
+    types = types if types is not None else message_types()
+    cls = types.get(bytes(data[:8]))
+    if cls is None:
+        raise UnknownType('%s: fingerprint %s is not one of this build\'s message types (the log was made '
+                          'with other message definitions)' % (channel, bytes(data[:8]).hex()))
+    return cls.decode(data)
+
+
+def message_fields(msg, prefix=''):
+    """A decoded message as {field path: value}, nested structs and arrays flattened
+    (state.position[0], ...), for comparing two field by field."""
+    out = {}
+    for f in msg.__slots__:
+        v = getattr(msg, f)
+        key = prefix + f
+        if isinstance(v, map):  # lcm-gen's Python decodes boolean arrays lazily
+            v = list(v)
+        if hasattr(v, '__slots__'):
+            out.update(message_fields(v, key + '.'))
+        elif isinstance(v, (list, tuple)):
+            for i, x in enumerate(v):
+                if hasattr(x, '__slots__'):
+                    out.update(message_fields(x, '%s[%d].' % (key, i)))
+                else:
+                    out['%s[%d]' % (key, i)] = x
+            if not v:
+                out[key + '[]'] = ()
+        else:
+            out[key] = v
+    return out
