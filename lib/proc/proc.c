@@ -279,7 +279,8 @@ static void on_journal_event(auv_proc *p, const char *channel, const lcm_recv_bu
         auv_proc_stop(p, 0);
     } else if (!strncmp(channel, "@dev/", 5) || !strncmp(channel, "@read/", 6)) {
         bool read = channel[1] == 'r';
-        device *d = find_device(p, channel + (read ? 6 : 5));
+        /* A read needs nothing registered: the reader takes it when it reads. */
+        device *d = read ? add_device(p, channel + 6) : find_device(p, channel + 5);
         if (!d) {
             auv_warn(channel, "the replay has input for a device this process did not open: ignored");
         } else if (!read) {

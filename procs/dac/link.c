@@ -65,22 +65,20 @@ bool dac_link_poll(dac_link *l)
 {
     if (l->connected)
         return true;
-    if (replaying(l)) {
-        l->connected = true;
-        return dac_link_zero_outputs(l) == 0;
-    }
-    if (!auv_backoff_due(&l->retry, auv_clock_mono_us()))
-        return false;
-    char err[400];
-    l->ctx = auv_modbus_link_new(&l->addr, l->slave, l->timeout_us, err, sizeof err);
-    if (!l->ctx) {
-        auv_error(l->name, "%s", err);
-        l->retry.next_us = auv_clock_mono_us() + l->retry_max_us; /* a bad address: no quick retries */
-        return false;
-    }
-    if (modbus_connect(l->ctx) == -1) {
-        lost(l, "connect");
-        return false;
+    if (!replaying(l)) {
+        if (!auv_backoff_due(&l->retry, auv_clock_mono_us()))
+            return false;
+        char err[400];
+        l->ctx = auv_modbus_link_new(&l->addr, l->slave, l->timeout_us, err, sizeof err);
+        if (!l->ctx) {
+            auv_error(l->name, "%s", err);
+            l->retry.next_us = auv_clock_mono_us() + l->retry_max_us; /* a bad address: no quick retries */
+            return false;
+        }
+        if (modbus_connect(l->ctx) == -1) {
+            lost(l, "connect");
+            return false;
+        }
     }
     l->connected = true;
     /* Whatever the outputs held before (a previous run, or commands from
