@@ -84,11 +84,11 @@ JAR       := $(BUILD)/share/auv-lcmtypes.jar
 LOGGER_QUEUE := $(BUILD)/lib/auv-logger-queue.so
 
 .PHONY: all build-all deps test test-unit test-py run bench-lcm spy fuzz fuzz-build clean \
-        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot test-faults
+        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load bench-replay valgrind replay plot test-faults
 
 # Public targets run the set-up, then a second make that sees the installed
 # packages when it parses (pkg-config is read then).
-all test run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind spy fuzz replay test-faults: deps
+all test run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load bench-replay valgrind spy fuzz replay test-faults: deps
 deps:
 	@script/deps
 all:
@@ -182,11 +182,13 @@ run:
 	@$(MAKE) --no-print-directory build-all
 	$(PYTHON) script/auv-run --config config/sim.conf --mission $(MISSION) --warp $(WARP)
 
-# Plays a recorded run into a fresh behavior process alone: identical, or the first difference.
+# Plays a recorded run into one fresh process alone (PROC=, default behavior): identical,
+# or the first difference (script/auv-replay, docs/running.md).
+PROC ?= behavior
 replay:
-	@test -n "$(LOG)" || { echo "usage: make replay LOG=logs/<run>/mission.lcmlog"; exit 2; }
+	@test -n "$(LOG)" || { echo "usage: make replay LOG=logs/<run>/mission.lcmlog [PROC=behavior|propulsion|depth|dvl|altimeter|acoustics|dac|front|down]"; exit 2; }
 	@$(MAKE) --no-print-directory build-all
-	$(PYTHON) script/auv-replay $(LOG)
+	$(PYTHON) script/auv-replay --proc $(PROC) $(LOG)
 
 bench-vm:
 	@$(MAKE) --no-print-directory build-all
@@ -198,7 +200,7 @@ spy:
 	script/auv-spy
 
 # Each benchmark is a program in bench/<name>/run, given the build folder.
-bench-control bench-sim bench-vision bench-sensors bench-load:
+bench-control bench-sim bench-vision bench-sensors bench-load bench-replay:
 	@$(MAKE) --no-print-directory build-all
 	$(PYTHON) bench/$(subst bench-,,$@)/run --build $(BUILD)
 # The demo mission with our processes under valgrind's memcheck (script/valgrind-mission).

@@ -6,6 +6,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 #include <cmocka.h>
@@ -106,6 +107,32 @@ static void replay_takes_time_from_messages(void **state)
     assert_false(auv_clock_replay());
 }
 
+/* A dispatch's instant: held, now() is that instant on this thread only, until released. */
+static void *read_now(void *out)
+{
+    *(int64_t *)out = auv_clock_now();
+    return NULL;
+}
+
+static void a_held_instant_is_this_threads_now(void **state)
+{
+    (void)state;
+    char err[128];
+    set_env(NULL, 0, NULL);
+    assert_int_equal(auv_clock_init_from_env(err, sizeof err), 0);
+    int64_t t = auv_clock_now() - 5000000;
+    auv_clock_hold(t);
+    auv_clock_sleep(2000);
+    assert_int_equal(auv_clock_now(), t);
+    int64_t other = 0;
+    pthread_t th;
+    pthread_create(&th, NULL, read_now, &other);
+    pthread_join(th, NULL);
+    assert_true(other > t + 4000000); /* another thread keeps the real clock */
+    auv_clock_release();
+    assert_true(auv_clock_now() > t + 4000000);
+}
+
 static void malformed_environment_is_reported(void **state)
 {
     (void)state;
@@ -191,6 +218,7 @@ int main(void)
         cmocka_unit_test(two_processes_with_one_epoch_agree),
         cmocka_unit_test(set_warp_keeps_time_continuous),
         cmocka_unit_test(replay_takes_time_from_messages),
+        cmocka_unit_test(a_held_instant_is_this_threads_now),
         cmocka_unit_test(malformed_environment_is_reported),
         cmocka_unit_test(differences_of_message_times_saturate),
         cmocka_unit_test(device_clock_keeps_the_devices_spacing),

@@ -1,0 +1,188 @@
+"""Replay into one process alone (script/auv-replay, docs/running.md, Replay): a demo run
+recorded once under auv-run on the simulator, then each process replayed from the run
+directory alone, identical; the serial devices from their raw recordings; what-ifs
+(a changed gain, calibration or mission) report where the outputs diverge; logs made
+with other message definitions are refused by channel and fingerprint; lcm-logplayer
+plays the run into a live behavior process."""
+import json
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+import lcm
+import pytest
+
+import auv
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+REPLAY = str(ROOT / 'script' / 'auv-replay')
+PROCS = ('behavior', 'propulsion', 'depth', 'dvl', 'altimeter', 'acoustics', 'dac', 'front', 'down')
+RAW = {'dvl': 'dvl-raw.pd0', 'altimeter': 'altimeter-raw.bin', 'acoustics': 'acoustics-raw.bin'}
+
+
+@pytest.fixture(scope='module')
+def demo(tmp_path_factory):
+    """The demo mission at warp 5, every serial line's raw bytes recorded too."""
+    logs = tmp_path_factory.mktemp('replay-demo')
+    url = 'udpm://239.255.76.67:%d?ttl=0' % (29000 + (os.getpid() % 500) * 2)
+    cmd = [sys.executable, str(ROOT / 'script' / 'auv-run'), '--config', str(ROOT / 'config' / 'sim.conf'),
+           '--mission', str(ROOT / 'script' / 'missions' / 'demo.auv'), '--warp', '5', '--run', 'demo',
+           '--logs', str(logs), '--lcm-url', url, '--no-plot']
+    for proc, name in RAW.items():
+        cmd += ['--set', '%s.output="%s"' % (proc, name)]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return logs / 'demo'
+
+
+def replay(log, *args, timeout=300):
+    return subprocess.run([sys.executable, REPLAY] + [str(a) for a in args] + [str(log)], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize('proc', PROCS)
+def test_each_process_replays_the_demo_identical(demo, proc):
+    p = replay(demo / 'mission.lcmlog', '--proc', proc)
+    assert p.returncode == 0, p.stdout + p.stderr
+    m = re.match(r'identical \((\d+) (outputs|decisions)', p.stdout)
+    assert m, p.stdout
+    # The front camera is never turned on in the demo; every other process has work.
+    if proc != 'front':
+        assert int(m.group(1)) > 10, p.stdout
+
+
+def test_replay_needs_only_the_run_directory(demo, tmp_path):
+    """The run directory moved elsewhere (the configuration the simulator wrote is in
+    run.conf, the start arguments in <name>.args): the replay is the same."""
+    moved = tmp_path / 'moved'
+    shutil.copytree(demo, moved, ignore=shutil.ignore_patterns('*.fifo', 'dev'))
+    p = replay(moved / 'mission.lcmlog', '--proc', 'dvl')
+    assert p.returncode == 0 and p.stdout.startswith('identical ('), p.stdout + p.stderr
+
+
+@pytest.mark.parametrize('proc', sorted(RAW))
+def test_serial_devices_replay_from_their_raw_recordings(demo, proc):
+    raw = demo / RAW[proc]
+    assert raw.stat().st_size > 0
+    p = replay(demo / 'mission.lcmlog', '--proc', proc, '--raw')
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert 'from the raw recording' in p.stdout and 'identical (' in p.stdout
+
+
+def test_a_raw_recording_that_differs_is_found(demo, tmp_path):
+    """One byte of the DVL's raw recording changed: the ensemble fails its checksum and
+    the outputs differ from there."""
+    data = bytearray((demo / RAW['dvl']).read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    bad = tmp_path / 'bad.pd0'
+    bad.write_bytes(bytes(data))
+    p = replay(demo / 'mission.lcmlog', '--proc', 'dvl', '--raw', bad)
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert 'first difference at output' in p.stdout
+
+
+def test_a_changed_gain_reports_its_divergence_and_is_plotted(demo, tmp_path):
+    out = tmp_path / 'what-if.lcmlog'
+    p = replay(demo / 'mission.lcmlog', '--proc', 'propulsion', '--set', 'propulsion.kp_depth=8', '--out', out)
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert 'first difference at output' in p.stdout and 'what-if (open loop' in p.stdout
+    rows = {(m.group(1), m.group(2)): (int(m.group(3)), float(m.group(4)), float(m.group(5)), float(m.group(6)))
+            for m in re.finditer(r'^(\w+)\s+(\S+)\s+(\d+)\s+([-\d.e+]+)\s+([-\d.]+)\s+([-\d.]+)$', p.stdout, re.M)}
+    n, largest, first, last = rows[('THRUST', 'wrench[2]')]
+    assert n > 100 and largest > 1 and 0 < first < last
+    thrusts = [auv.thrust_t.decode(e.data) for e in lcm.EventLog(str(out), 'r') if e.channel == 'THRUST']
+    assert len(thrusts) > 1000
+    png = tmp_path / 'what-if.png'
+    plot = subprocess.run([sys.executable, str(ROOT / 'script' / 'auv-plot'), str(demo / 'mission.lcmlog'), '-o', str(png),
+                           '--beside', str(out)], capture_output=True, text=True, timeout=120)
+    assert plot.returncode == 0, plot.stderr
+    assert png.stat().st_size > 50_000
+
+
+def test_the_same_gain_is_no_divergence(demo):
+    p = replay(demo / 'mission.lcmlog', '--proc', 'propulsion', '--set', 'propulsion.kp_depth=4')
+    assert p.returncode == 0 and p.stdout.startswith('identical ('), p.stdout + p.stderr
+
+
+def test_a_changed_calibration_of_the_depth_sensor(demo):
+    p = replay(demo / 'mission.lcmlog', '--proc', 'depth', '--set', 'depth.a=0.1')
+    assert p.returncode == 1, p.stdout + p.stderr
+    m = re.search(r'^DEPTH\s+depth\s+(\d+)\s+([\d.e+-]+)', p.stdout, re.M)
+    assert m and int(m.group(1)) > 100 and float(m.group(2)) > 0, p.stdout
+
+
+def test_a_changed_mission_for_the_behavior(demo):
+    p = replay(demo / 'mission.lcmlog', '--mission', ROOT / 'script' / 'missions' / 'waypoint.auv')
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert 'first difference at decision' in p.stdout and 'what-if' in p.stdout
+
+
+def rewrite_log(src, dst, channel, change):
+    w = lcm.EventLog(str(dst), 'w', overwrite=True)
+    for e in lcm.EventLog(str(src), 'r'):
+        w.write_event(e.timestamp, e.channel, change(e.data) if e.channel == channel else e.data)
+    w.close()
+
+
+def run_copy(demo, tmp_path):
+    copy = tmp_path / 'run'
+    shutil.copytree(demo, copy, ignore=shutil.ignore_patterns('*.fifo', 'dev', 'mission.lcmlog'))
+    return copy
+
+
+def test_a_log_of_other_message_definitions_is_refused_by_channel_and_type(demo, tmp_path):
+    """STATE written with another definition (its fingerprint differs): the propulsion's
+    replay names the channel and the fingerprint rather than decode it."""
+    copy = run_copy(demo, tmp_path)
+    rewrite_log(demo / 'mission.lcmlog', copy / 'mission.lcmlog', 'STATE', lambda d: bytes(8) + d[8:])
+    p = replay(copy / 'mission.lcmlog', '--proc', 'propulsion')
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert 'other message definitions' in p.stderr and 'STATE' in p.stderr and '0000000000000000' in p.stderr
+    # The behavior reads STATE too, from the log itself.
+    p = replay(copy / 'mission.lcmlog')
+    assert p.returncode == 2 and 'STATE' in p.stderr, p.stdout + p.stderr
+
+
+def test_a_message_missing_from_the_log_is_said(demo, tmp_path):
+    """The journal names every message the process handled; one the log lacks is reported."""
+    copy = run_copy(demo, tmp_path)
+    w = lcm.EventLog(str(copy / 'mission.lcmlog'), 'w', overwrite=True)
+    dropped = False
+    for e in lcm.EventLog(str(demo / 'mission.lcmlog'), 'r'):
+        if e.channel == 'WAYPOINT' and not dropped:
+            dropped = True
+            continue
+        w.write_event(e.timestamp, e.channel, e.data)
+    w.close()
+    p = replay(copy / 'mission.lcmlog', '--proc', 'propulsion')
+    assert 'not in the log' in p.stdout and 'WAYPOINT' in p.stdout, p.stdout + p.stderr
+
+
+def test_lcm_logplayer_plays_the_run_into_a_live_behavior(demo, tmp_path, lcm_url, bin_path):
+    """lcm-logplayer publishes the recorded run on a bus at 5 times its recorded pace; a
+    behavior process whose clock follows the messages (AUV_CLOCK=replay) hears it live
+    and makes the recorded decisions."""
+    args = json.loads((demo / 'behavior.args').read_text())
+    out = tmp_path / 'live.lcmlog'
+    env = dict(os.environ, AUV_CLOCK='replay', AUV_RUN_DIR=str(tmp_path), LCM_DEFAULT_URL=lcm_url, AUV_JOURNAL='0')
+    env.pop('AUV_WARP', None)
+    behavior = subprocess.Popen([bin_path('behavior')] + args + ['--replay-out', str(out)],
+                                env=env, cwd=str(demo), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    time.sleep(0.5)
+    player = subprocess.run(['lcm-logplayer', '-s', '5', '-e', '^(TICK|STATE|FRAME_FRONT|FRAME_DOWN|PING)$', '-l',
+                             lcm_url, str(demo / 'mission.lcmlog')], capture_output=True, text=True, timeout=120)
+    assert player.returncode == 0, player.stderr
+    try:
+        behavior.wait(timeout=30)
+    finally:
+        if behavior.poll() is None:
+            behavior.terminate()
+            behavior.wait()
+    chans = ('WAYPOINT', 'CAMERA_CMD', 'DROPPER', 'BEHAVIOR_EVENT')
+    recorded = [(e.channel, e.data) for e in lcm.EventLog(str(demo / 'mission.lcmlog'), 'r') if e.channel in chans]
+    live = [(e.channel, e.data) for e in lcm.EventLog(str(out), 'r') if e.channel in chans]
+    assert len(recorded) > 50 and live == recorded
