@@ -22,7 +22,7 @@
 #define MAX_OVERRIDES 64
 #define PROC_RECV_BUF (8 << 20)
 #define MAX_DEVICES 4
-#define MAX_READS 8
+#define MAX_READS 64
 #define MAX_PROCS 16
 #define MAX_SUBS 64
 
@@ -77,6 +77,7 @@ struct auv_proc {
     const char *replay_in, *replay_out;
     lcm_eventlog_t *outputs;
     lcm_eventlog_t *input;
+    lcm_eventlog_event_t *next; /* read ahead of the loop (start_replay) */
     device devices[MAX_DEVICES];
     int n_devices;
 };
@@ -102,8 +103,8 @@ static void on_signal(int sig)
  * An LCM event log, <run>/<name>.journal, of what drove the process, each event
  * stamped with the clock at its dispatch (held for the whole dispatch):
  *   @start        the start (data: the arguments, NUL-separated)
- *   @lcm/CHANNEL  a message handled (data: its CRC-32 and length, big-endian
- *                 uint32 each; the message itself is in mission.lcmlog)
+ *   @lcm/CHANNEL  a message handled (data: its CRC-32, Adler-32 and length,
+ *                 big-endian uint32 each; the message itself is in mission.lcmlog)
  *   @timer        a timer ran (data: its id, big-endian int32)
  *   @dev/LABEL    bytes a device gave (a serial line's read)
  *   @read/LABEL   what a synchronous read inside the next dispatch returned
@@ -237,6 +238,17 @@ static void open_journal(auv_proc *p, int argc, char **argv)
     free(args);
 }
 
+static void queue_read(auv_proc *p, const char *label, const void *data, size_t len)
+{
+    device *d = add_device(p, label);
+    if (!d || d->n_reads == MAX_READS || !(d->reads[d->n_reads] = malloc(len ? len : 1))) {
+        auv_warn(label, "more than %d reads queued in one dispatch of the replay: one dropped", MAX_READS);
+        return;
+    }
+    memcpy(d->reads[d->n_reads], data, len);
+    d->read_len[d->n_reads++] = len;
+}
+
 /* Replay: the clock is the journal's, the first event (@start) the start. */
 static int start_replay(auv_proc *p, char *err, size_t errlen)
 {
@@ -257,6 +269,14 @@ static int start_replay(auv_proc *p, char *err, size_t errlen)
     auv_clock_hold(ev->timestamp);
     lcm_eventlog_free_event(ev);
     p->input = in;
+    /* What the process read while it started (a device's state) is there before its
+     * loop runs: queued now, up to the first event of the loop. */
+    while ((ev = lcm_eventlog_read_next_event(in)) && (!strncmp(ev->channel, "@read/", 6) ||
+                                                      !strncmp(ev->channel, "@write/", 7))) {
+        if (ev->channel[1] == 'r') queue_read(p, ev->channel + 6, ev->data, (size_t)ev->datalen);
+        lcm_eventlog_free_event(ev);
+    }
+    p->next = ev;
     if (p->replay_out) {
         p->outputs = lcm_eventlog_create(p->replay_out, "w");
         if (!p->outputs) {
@@ -269,6 +289,7 @@ static int start_replay(auv_proc *p, char *err, size_t errlen)
 
 static void run_timer(auv_proc *p, int id);
 
+
 /* Replay: a journal's own events (@timer, @dev, @read, @end), at their time. */
 static void on_journal_event(auv_proc *p, const char *channel, const lcm_recv_buf_t *rbuf)
 {
@@ -277,18 +298,14 @@ static void on_journal_event(auv_proc *p, const char *channel, const lcm_recv_bu
         if (rbuf->data_size == 4) run_timer(p, (int)(int32_t)get_be32(data));
     } else if (!strcmp(channel, "@end")) {
         auv_proc_stop(p, 0);
-    } else if (!strncmp(channel, "@dev/", 5) || !strncmp(channel, "@read/", 6)) {
-        bool read = channel[1] == 'r';
-        /* A read needs nothing registered: the reader takes it when it reads. */
-        device *d = read ? add_device(p, channel + 6) : find_device(p, channel + 5);
-        if (!d) {
+    } else if (!strncmp(channel, "@read/", 6)) {
+        queue_read(p, channel + 6, data, rbuf->data_size); /* the reader takes it when it reads */
+    } else if (!strncmp(channel, "@dev/", 5)) {
+        device *d = find_device(p, channel + 5);
+        if (!d)
             auv_warn(channel, "the replay has input for a device this process did not open: ignored");
-        } else if (!read) {
-            if (d->fn) d->fn(p, data, rbuf->data_size, d->user);
-        } else if (d->n_reads < MAX_READS && (d->reads[d->n_reads] = malloc(rbuf->data_size ? rbuf->data_size : 1))) {
-            memcpy(d->reads[d->n_reads], data, rbuf->data_size);
-            d->read_len[d->n_reads++] = rbuf->data_size;
-        }
+        else if (d->fn)
+            d->fn(p, data, rbuf->data_size, d->user);
     }
 }
 
@@ -323,9 +340,12 @@ static void on_wrapped(const lcm_recv_buf_t *rbuf, const char *channel, void *us
     w->handler(rbuf, channel, w->user);
     if (p->journal && p->journaled_gen != p->handle_gen) {
         p->journaled_gen = p->handle_gen;
-        uint8_t ref[8];
+        /* 64 bits of checksum: an hour holds 10^5 messages of a channel, where 32
+         * bits alone would give two of them the same reference. */
+        uint8_t ref[12];
         put_be32(ref, (uint32_t)crc32(0L, rbuf->data, rbuf->data_size));
-        put_be32(ref + 4, rbuf->data_size);
+        put_be32(ref + 4, (uint32_t)adler32(1L, rbuf->data, rbuf->data_size));
+        put_be32(ref + 8, rbuf->data_size);
         journal_prefixed(p, "@lcm/", channel, ref, sizeof ref);
     }
 }
@@ -375,7 +395,8 @@ int __wrap_lcm_unsubscribe(lcm_t *lcm, lcm_subscription_t *sub)
  * to the process's subscriptions. 1 at the end of the input or when stopping. */
 static int replay_step(auv_proc *p)
 {
-    lcm_eventlog_event_t *ev = lcm_eventlog_read_next_event(p->input);
+    lcm_eventlog_event_t *ev = p->next ? p->next : lcm_eventlog_read_next_event(p->input);
+    p->next = NULL;
     if (!ev) {
         auv_info("end of the replay's input");
         return 1;
@@ -577,6 +598,7 @@ void auv_proc_free(auv_proc *p)
         if (g_procs[i] == p) g_procs[i] = NULL;
     if (p->journal) lcm_eventlog_destroy(p->journal);
     if (p->outputs) lcm_eventlog_destroy(p->outputs);
+    if (p->next) lcm_eventlog_free_event(p->next);
     if (p->input) lcm_eventlog_destroy(p->input);
     for (int i = 0; i < p->n_devices; i++)
         for (int j = 0; j < p->devices[i].n_reads; j++) free(p->devices[i].reads[j]);

@@ -2,9 +2,10 @@
  *
  * Live: a 100 ms timer publishes TICK with the latest STATE and the frames and
  * pings received since the last tick; the handlers run when that TICK comes back
- * through LCM. Replay (--lcm-url file://LOG?speed=0 --replay-out FILE): the ticks,
- * states, frames and pings come from the log, no timer runs, and the decisions go
- * into FILE (an LCM log) to be compared with the recorded ones. */
+ * through LCM. Replay of the log (--lcm-url file://LOG?speed=0 --replay-out FILE):
+ * the ticks, states, frames and pings come from the log, no timer runs, and the
+ * decisions go into FILE (an LCM log) to be compared with the recorded ones. Replay
+ * of its journal (--replay-in): as live, on the journal's instants (lib/proc). */
 #include "behavior.h"
 
 #include "clock/clock.h"
@@ -206,7 +207,10 @@ int main(int argc, char **argv)
     memset(&m, 0, sizeof m);
     m.proc = p;
     m.mission_path = o.mission ? o.mission : auv_proc_string(p, "behavior.mission", NULL);
-    m.replay = o.replay_out != NULL;
+    /* Replayed from its journal (--replay-in), the behavior runs as it did live: its
+     * timer and its ticks as the journal has them, its publications to the replay's
+     * outputs (lib/proc). Replayed from the log alone, it runs on the recorded ticks. */
+    m.replay = o.replay_out != NULL && !auv_proc_replaying(p);
     m.errors = auv_proc_counter(p, "errors");
     m.ticks = auv_proc_counter(p, "ticks");
     m.dropped_inputs = auv_proc_counter(p, "dropped_inputs");

@@ -27,6 +27,26 @@ static void journal_write(dac_link *l, char kind, int addr, const uint16_t *valu
 
 static bool replaying(const dac_link *l) { return l->proc && auv_proc_replaying(l->proc); }
 
+/* What the module did (a connection attempt's outcome, a write answered or not) is
+ * an input like its registers: journaled live as a one-byte read, and replayed as
+ * it was. `live` is the outcome live; in replay the journal's (`fallback` when it
+ * has none). */
+static uint8_t outcome(dac_link *l, const char *label, uint8_t live, uint8_t fallback)
+{
+    if (!l->proc)
+        return live;
+    if (!replaying(l)) {
+        auv_proc_device_read(l->proc, label, &live, 1);
+        return live;
+    }
+    uint8_t b;
+    return auv_proc_replay_read(l->proc, label, &b, 1) == 1 ? b : fallback;
+}
+
+enum { LINK_NOT_DUE = 0, LINK_CONNECTED = 1, LINK_FAILED = 2 };
+#define LINK_LABEL "dac.link"
+#define ANSWER_LABEL "dac.answer"
+
 void dac_link_init(dac_link *l)
 {
     l->ctx = NULL;
@@ -65,20 +85,34 @@ bool dac_link_poll(dac_link *l)
 {
     if (l->connected)
         return true;
-    if (!replaying(l)) {
-        if (!auv_backoff_due(&l->retry, auv_clock_mono_us()))
+    if (replaying(l)) {
+        uint8_t was = outcome(l, LINK_LABEL, 0, LINK_CONNECTED);
+        if (was == LINK_NOT_DUE)
             return false;
+        if (was == LINK_FAILED) {
+            errno = ECONNREFUSED;
+            lost(l, "connect (as in the run)");
+            return false;
+        }
+    } else {
+        if (!auv_backoff_due(&l->retry, auv_clock_mono_us())) {
+            outcome(l, LINK_LABEL, LINK_NOT_DUE, 0);
+            return false;
+        }
         char err[400];
         l->ctx = auv_modbus_link_new(&l->addr, l->slave, l->timeout_us, err, sizeof err);
         if (!l->ctx) {
+            outcome(l, LINK_LABEL, LINK_FAILED, 0);
             auv_error(l->name, "%s", err);
             l->retry.next_us = auv_clock_mono_us() + l->retry_max_us; /* a bad address: no quick retries */
             return false;
         }
         if (modbus_connect(l->ctx) == -1) {
+            outcome(l, LINK_LABEL, LINK_FAILED, 0);
             lost(l, "connect");
             return false;
         }
+        outcome(l, LINK_LABEL, LINK_CONNECTED, 0);
     }
     l->connected = true;
     /* Whatever the outputs held before (a previous run, or commands from
@@ -102,9 +136,10 @@ int dac_link_write_outputs(dac_link *l, const uint16_t *regs)
     if (!l->connected)
         return -1;
     journal_write(l, 'R', l->map.ao_register, regs, l->map.n_outputs);
-    if (replaying(l))
-        return 0;
-    if (modbus_write_registers(l->ctx, l->map.ao_register, l->map.n_outputs, regs) != l->map.n_outputs) {
+    bool ok = replaying(l) ? true
+                           : modbus_write_registers(l->ctx, l->map.ao_register, l->map.n_outputs, regs) ==
+                                 l->map.n_outputs;
+    if (!outcome(l, ANSWER_LABEL, ok, 1)) {
         lost(l, "writing the analog outputs");
         return -1;
     }
@@ -125,9 +160,8 @@ int dac_link_write_coil(dac_link *l, int coil, bool on)
         return -1;
     uint16_t v = on;
     journal_write(l, 'C', coil, &v, 1);
-    if (replaying(l)) {
-        /* the coils as written, kept as live */
-    } else if (modbus_write_bit(l->ctx, coil, on ? 1 : 0) != 1) {
+    bool ok = replaying(l) ? true : modbus_write_bit(l->ctx, coil, on ? 1 : 0) == 1;
+    if (!outcome(l, ANSWER_LABEL, ok, 1)) {
         lost(l, "writing a digital output");
         return -1;
     }
