@@ -40,7 +40,7 @@ def demo(tmp_path_factory):
 
 
 def replay(log, *args, timeout=300):
-    return subprocess.run([sys.executable, REPLAY] + [str(a) for a in args] + [str(log)], capture_output=True,
+    return subprocess.run([sys.executable, REPLAY, str(log)] + [str(a) for a in args], capture_output=True,
                           text=True, timeout=timeout)
 
 
@@ -151,12 +151,11 @@ def test_a_message_missing_from_the_log_is_said(demo, tmp_path):
     """The journal names every message the process handled; one the log lacks is reported."""
     copy = run_copy(demo, tmp_path)
     w = lcm.EventLog(str(copy / 'mission.lcmlog'), 'w', overwrite=True)
-    dropped = False
+    waypoints = [e.data for e in lcm.EventLog(str(demo / 'mission.lcmlog'), 'r') if e.channel == 'WAYPOINT']
+    gone = waypoints[len(waypoints) // 2]  # one the propulsion surely heard (with every copy of it)
     for e in lcm.EventLog(str(demo / 'mission.lcmlog'), 'r'):
-        if e.channel == 'WAYPOINT' and not dropped:
-            dropped = True
-            continue
-        w.write_event(e.timestamp, e.channel, e.data)
+        if not (e.channel == 'WAYPOINT' and e.data == gone):
+            w.write_event(e.timestamp, e.channel, e.data)
     w.close()
     p = replay(copy / 'mission.lcmlog', '--proc', 'propulsion')
     assert 'not in the log' in p.stdout and 'WAYPOINT' in p.stdout, p.stdout + p.stderr
