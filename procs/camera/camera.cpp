@@ -357,6 +357,13 @@ int camera_init(Camera *cam, auv_proc *proc)
         return -1;
     }
 
+    if (!cam->from_sim && auv_proc_replaying(proc)) {
+        /* Frames read from a device are not journaled (a run's worth of pictures would be
+         * the journal): a replay of the detection takes the simulator's, from the log. */
+        auv_error(cam->section.c_str(), "frames from %s are not in the journal: only a camera on the simulator's "
+                                        "frames (on LCM) can be replayed", cam->device.c_str());
+        return -1;
+    }
     if (!cam->from_sim) cam->source = make_source(cam->device, pic, cam->loop);
     cam->frames = auv_proc_counter(proc, "frames");
     cam->failures = auv_proc_counter(proc, "failures");

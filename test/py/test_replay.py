@@ -9,6 +9,7 @@ import os
 import pathlib
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -185,3 +186,31 @@ def test_lcm_logplayer_plays_the_run_into_a_live_behavior(demo, tmp_path, lcm_ur
     recorded = [(e.channel, e.data) for e in lcm.EventLog(str(demo / 'mission.lcmlog'), 'r') if e.channel in chans]
     live = [(e.channel, e.data) for e in lcm.EventLog(str(out), 'r') if e.channel in chans]
     assert len(recorded) > 50 and live == recorded
+
+
+def test_a_restarted_process_replays_each_start(tmp_path, lcm_url):
+    """The propulsion stopped mid-mission (SIGTERM) and restarted by the supervisor: its
+    journal holds two starts, each replayed alone and identical to what it published."""
+    sys.path.insert(0, str(ROOT / 'test' / 'py'))
+    from runkit import processes_of, run_demo, component_name, wait_for_component
+
+    def during(p, run_dir):
+        victim = wait_for_component(run_dir, 'propulsion')
+        time.sleep(2.0)
+        os.kill(victim, signal.SIGTERM)
+        deadline = time.time() + 10
+        while time.time() < deadline and not any(component_name(c) == 'propulsion' and pid != victim
+                                                   for pid, c in processes_of(run_dir)):
+            time.sleep(0.05)
+
+    code, out, run_dir = run_demo(tmp_path, lcm_url, during)
+    assert 'restarts    propulsion 1' in out, out
+    log = run_dir / 'mission.lcmlog'
+    for instance in (1, 2):
+        p = replay(log, '--proc', 'propulsion', '--instance', instance)
+        assert p.returncode == 0, p.stdout + p.stderr
+        assert 'was started 2 times' in p.stdout
+        m = re.search(r'^identical \((\d+) outputs', p.stdout, re.M)
+        assert m and int(m.group(1)) > 10, p.stdout
+    p = replay(log, '--proc', 'propulsion', '--instance', 3)
+    assert p.returncode == 2 and '--instance 1..2' in p.stderr
