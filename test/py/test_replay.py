@@ -214,3 +214,25 @@ def test_a_restarted_process_replays_each_start(tmp_path, lcm_url):
         assert m and int(m.group(1)) > 10, p.stdout
     p = replay(log, '--proc', 'propulsion', '--instance', 3)
     assert p.returncode == 2 and '--instance 1..2' in p.stderr
+
+
+# A changed setting of each process, and an output field it must move.
+WHAT_IF = {
+    'dvl': ('dvl.zero_heading=0.1', 'STATE', 'heading'),
+    'altimeter': ('altimeter.window=5', 'ALTIMETER', 'altitude'),
+    'acoustics': ('acoustics.speed_of_sound=1400', 'PING', 'bearing'),
+    'dac': ('dac.ai_volts_per_count=0.0011', 'DAC_IN', 'volts[13]'),
+    'down': ('downcam.offset=[0.3, 0, 0]', 'FRAME_DOWN', 'detections[0].position_vehicle[0]'),
+}
+
+
+@pytest.mark.parametrize('proc', sorted(WHAT_IF))
+def test_each_process_reports_a_changed_setting_as_a_divergence(demo, proc):
+    setting, channel, field = WHAT_IF[proc]
+    p = replay(demo / 'mission.lcmlog', '--proc', proc, '--set', setting)
+    assert p.returncode == 1, p.stdout + p.stderr
+    m = re.search(r'^%s\s+%s\s+(\d+)\s+([\d.e+-]+)\s+([-\d.]+)\s+([-\d.]+)$' % (channel, re.escape(field)),
+                  p.stdout, re.M)
+    assert m, p.stdout
+    n, largest, first, last = int(m.group(1)), float(m.group(2)), float(m.group(3)), float(m.group(4))
+    assert n > 0 and largest > 0 and first <= last
