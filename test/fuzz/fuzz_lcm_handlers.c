@@ -251,6 +251,7 @@ static int make_run_dir(void)
             return -1;
     }
     setenv("AUV_RUN_DIR", g_run_dir, 1);
+    setenv("AUV_JOURNAL", "0", 1); /* a journal of millions of inputs would only fill the disk */
     return 0;
 }
 
