@@ -324,26 +324,27 @@ const char *auv_config_key(const auv_config *cfg, size_t i) { return i < cfg->co
 /* Reals print with 15 significant digits, the precision a decimal number in
  * the file carries, so that binary rounding does not show: 0.5/(0.5-0.4)
  * prints 5 (the double is 5.000000000000001; the getters give it exactly). */
-static void format_real(double n, char *buf, size_t len)
+static void format_real(double n, char *buf, size_t len, bool exact)
 {
-    char exact[32];
-    auv_format_real(n, exact, sizeof exact);
+    char shortest[32];
+    auv_format_real(n, shortest, sizeof shortest);
     snprintf(buf, len, "%.15g", n);
-    if (strlen(exact) < strlen(buf)) snprintf(buf, len, "%s", exact);
+    if (exact || strlen(shortest) < strlen(buf)) snprintf(buf, len, "%s", shortest);
 }
 
 /* Appends the value in the language's syntax; returns the full length wanted. */
-static size_t format_value(const cval *v, char *buf, size_t len, size_t at)
+/* exact: reals with the fewest digits that read back to the same double. */
+static size_t format_value(const cval *v, char *buf, size_t len, size_t at, bool exact)
 {
 #define PUT(...) at += (size_t)snprintf(at < len ? buf + at : NULL, at < len ? len - at : 0, __VA_ARGS__)
     char num[3][32];
     switch (v->type) {
     case AUV_REAL:
-        format_real(v->n, num[0], sizeof num[0]);
+        format_real(v->n, num[0], sizeof num[0], exact);
         PUT("%s", num[0]);
         break;
     case AUV_VECTOR:
-        for (int i = 0; i < 3; i++) format_real(v->v[i], num[i], sizeof num[i]);
+        for (int i = 0; i < 3; i++) format_real(v->v[i], num[i], sizeof num[i], exact);
         PUT("[%s, %s, %s]", num[0], num[1], num[2]);
         break;
     case AUV_STRING:
@@ -360,7 +361,7 @@ static size_t format_value(const cval *v, char *buf, size_t len, size_t at)
         PUT("{");
         for (size_t i = 0; i < v->count; i++) {
             if (i) PUT(", ");
-            at = format_value(&v->items[i], buf, len, at);
+            at = format_value(&v->items[i], buf, len, at, exact);
         }
         PUT("}");
         break;
@@ -375,9 +376,43 @@ int auv_config_format(const auv_config *cfg, const char *key, char *buf, size_t 
     const entry *e = find(cfg, key);
     if (len) buf[0] = '\0';
     if (!e) return -1;
-    size_t n = format_value(&e->val, buf, len, 0);
+    size_t n = format_value(&e->val, buf, len, 0, false);
     if (len && n >= len) buf[len - 1] = '\0';
     return (int)n;
+}
+
+/* Closes a file written: 0, or -1 with errno when a write or the close failed. */
+static int finish(FILE *f)
+{
+    if (ferror(f)) {
+        int saved = errno;
+        fclose(f);
+        errno = saved ? saved : EIO;
+        return -1;
+    }
+    return fclose(f) == 0 ? 0 : -1;
+}
+
+/* One entry, as "section.key = value" or, exact, as "  key = value;" inside its section. */
+static int write_entry(FILE *f, const entry *e, bool exact)
+{
+    size_t n = format_value(&e->val, NULL, 0, 0, exact);
+    char *text = malloc(n + 1);
+    if (!text) {
+        errno = ENOMEM;
+        return -1;
+    }
+    format_value(&e->val, text, n + 1, 0, exact);
+    if (exact) fprintf(f, "  %s = %s;\n", strchr(e->key, '.') + 1, text);
+    else fprintf(f, "%s = %s\n", e->key, text);
+    free(text);
+    return 0;
+}
+
+static bool same_section(const char *a, const char *b)
+{
+    size_t n = (size_t)(strchr(a, '.') - a);
+    return !strncmp(a, b, n) && b[n] == '.';
 }
 
 int auv_config_write(const auv_config *cfg, const char *path)
@@ -386,23 +421,33 @@ int auv_config_write(const auv_config *cfg, const char *path)
     if (!f) return -1;
     fprintf(f, "# The evaluated configuration, from: %s\n", cfg->origin ? cfg->origin : "?");
     for (size_t i = 0; i < cfg->count; i++) {
-        const entry *e = &cfg->entries[i];
-        size_t n = format_value(&e->val, NULL, 0, 0);
-        char *text = malloc(n + 1);
-        if (!text) {
+        if (write_entry(f, &cfg->entries[i], false)) {
             fclose(f);
-            errno = ENOMEM;
             return -1;
         }
-        format_value(&e->val, text, n + 1, 0);
-        fprintf(f, "%s = %s\n", e->key, text);
-        free(text);
     }
-    if (ferror(f)) {
-        int saved = errno;
-        fclose(f);
-        errno = saved ? saved : EIO;
-        return -1;
+    return finish(f);
+}
+
+int auv_config_write_exact(const auv_config *cfg, const char *path)
+{
+    FILE *f = fopen(path, "w");
+    if (!f) return -1;
+    fprintf(f, "# The configuration as evaluated, every real exact (it reads back the same), from: %s\n",
+            cfg->origin ? cfg->origin : "?");
+    for (size_t i = 0; i < cfg->count; i++) {
+        const char *key = cfg->entries[i].key;
+        bool seen = false; /* this section written already, with every key of it */
+        for (size_t j = 0; j < i && !seen; j++) seen = same_section(cfg->entries[j].key, key);
+        if (seen || !strchr(key, '.')) continue;
+        fprintf(f, "%.*s {\n", (int)(strchr(key, '.') - key), key);
+        for (size_t j = i; j < cfg->count; j++) {
+            if (same_section(key, cfg->entries[j].key) && write_entry(f, &cfg->entries[j], true)) {
+                fclose(f);
+                return -1;
+            }
+        }
+        fprintf(f, "}\n");
     }
-    return fclose(f) == 0 ? 0 : -1;
+    return finish(f);
 }

@@ -73,6 +73,10 @@ int auv_config_format(const auv_config *cfg, const char *key, char *buf, size_t 
 /* Writes every key as "section.key = value" lines (the form auv-config --dump prints),
  * with the file and overrides it came from in a comment header. 0 or -1 with errno. */
 int auv_config_write(const auv_config *cfg, const char *path);
+/* Writes a configuration that evaluates to this one exactly: each section's keys as
+ * literals, every real with the digits that read back to the same double (the dump
+ * above rounds to 15 digits, for reading). What a replay starts a process on. */
+int auv_config_write_exact(const auv_config *cfg, const char *path);
 
 #ifdef __cplusplus
 }

@@ -58,11 +58,19 @@ def test_each_process_replays_the_demo_identical(demo, proc):
 
 def test_replay_needs_only_the_run_directory(demo, tmp_path):
     """The run directory moved elsewhere (the configuration the simulator wrote is in
-    run.conf, the start arguments in <name>.args): the replay is the same."""
+    run.conf, the start arguments in <name>.args): the replay is the same. With the
+    configuration files changed since, the run's configuration as evaluated
+    (config.replay.conf, every value exact) is used, and the replay is the same too."""
     moved = tmp_path / 'moved'
     shutil.copytree(demo, moved, ignore=shutil.ignore_patterns('*.fifo', 'dev'))
     p = replay(moved / 'mission.lcmlog', '--proc', 'dvl')
     assert p.returncode == 0 and p.stdout.startswith('identical ('), p.stdout + p.stderr
+    with open(moved / 'run.conf', 'a') as f:
+        f.write('propulsion { kp_depth = 9; }\ndvl { zero_heading = 0.3; }\n')
+    for proc in ('propulsion', 'dvl'):
+        p = replay(moved / 'mission.lcmlog', '--proc', proc)
+        assert p.returncode == 0, p.stdout + p.stderr
+        assert 'configuration files have changed' in p.stdout and 'identical (' in p.stdout
 
 
 @pytest.mark.parametrize('proc', sorted(RAW))

@@ -1,8 +1,9 @@
 /* auv-config: evaluates a configuration and prints it.
  *
- *   auv-config FILE [--set section.key=expr]... [--get section.key]... [--dump]
+ *   auv-config FILE [--set section.key=expr]... [--get section.key]... [--dump | --exact]
  *
- * Without --get it prints every key (--dump): "section.key = value" a line.
+ * Without --get it prints every key (--dump): "section.key = value" a line. --exact
+ * prints a configuration that evaluates to the same, every real exact (for replay).
  * Exit status: 0, 64 usage, 65 errors in the configuration, 1 a missing key. */
 #include "config/config.h"
 
@@ -12,7 +13,7 @@
 
 static int usage(void)
 {
-    fputs("usage: auv-config FILE [--set section.key=expr]... [--get section.key]... [--dump]\n", stderr);
+    fputs("usage: auv-config FILE [--set section.key=expr]... [--get section.key]... [--dump | --exact]\n", stderr);
     return 64;
 }
 
@@ -22,13 +23,14 @@ int main(int argc, char **argv)
     const char **sets = calloc((size_t)argc, sizeof *sets);
     const char **gets = calloc((size_t)argc, sizeof *gets);
     size_t nsets = 0, ngets = 0;
-    bool dump = false;
+    bool dump = false, exact = false;
     if (!sets || !gets) return 70;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) sets[nsets++] = argv[++i];
         else if (strncmp(argv[i], "--set=", 6) == 0) sets[nsets++] = argv[i] + 6;
         else if (strcmp(argv[i], "--get") == 0 && i + 1 < argc) gets[ngets++] = argv[++i];
         else if (strcmp(argv[i], "--dump") == 0) dump = true;
+        else if (strcmp(argv[i], "--exact") == 0) exact = true;
         else if (argv[i][0] == '-' || file) {
             free(sets);
             free(gets);
@@ -66,9 +68,9 @@ int main(int argc, char **argv)
         puts(text);
         free(text);
     }
-    if (dump || ngets == 0) {
+    if (dump || exact || ngets == 0) {
         fflush(stdout);
-        if (auv_config_write(cfg, "/dev/stdout") != 0) {
+        if ((exact ? auv_config_write_exact(cfg, "/dev/stdout") : auv_config_write(cfg, "/dev/stdout")) != 0) {
             perror("auv-config: writing the configuration");
             status = 70;
         }
