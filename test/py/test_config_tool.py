@@ -59,3 +59,21 @@ def test_errors_and_exit_codes(tmp_path):
     assert p.returncode == 65 and "--set:1:11: error: undefined name 'oops'" in p.stderr
     assert config(str(tmp_path / 'none.conf')).returncode == 65
     assert config().returncode == 64
+
+
+def test_exact_reads_back_the_same_configuration(tmp_path):
+    """--exact: a configuration of literals that evaluates to the same doubles, where the
+    dump rounds them to 15 digits for reading (what a replay starts a process on)."""
+    src = tmp_path / 'a.conf'
+    src.write_text('s {\n  x = 0.5 / (0.5 - 0.4);\n  v = [0.1 + 0.2, 1, -0];\n  l = {1 / 3, "a\\"b"};\n}\n'
+                   't { y = s.x * 2; }\n')
+    dump = config(str(src), '--get', 's.x').stdout.strip()
+    assert dump == '5'
+    exact = config(str(src), '--exact')
+    assert exact.returncode == 0, exact.stderr
+    assert '  x = 5.000000000000001;' in exact.stdout and '0.30000000000000004' in exact.stdout
+    again = tmp_path / 'b.conf'
+    again.write_text(exact.stdout)
+    second = config(str(again), '--exact')
+    assert second.stdout.split('\n', 1)[1] == exact.stdout.split('\n', 1)[1]
+    assert config(str(again), '--dump').stdout.split('\n', 1)[1] == config(str(src), '--dump').stdout.split('\n', 1)[1]
