@@ -244,3 +244,9 @@ def test_each_process_reports_a_changed_setting_as_a_divergence(demo, proc):
     assert m, p.stdout
     n, largest, first, last = int(m.group(1)), float(m.group(2)), float(m.group(3)), float(m.group(4))
     assert n > 0 and largest > 0 and first <= last
+
+
+def test_the_behavior_replays_from_the_log_alone(demo):
+    """Without its journal the behavior still replays: its ticks in the log decide."""
+    p = replay(demo / 'mission.lcmlog', '--from-log')
+    assert p.returncode == 0 and re.match(r'identical \(\d+ decisions\)', p.stdout), p.stdout + p.stderr
