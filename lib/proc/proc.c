@@ -73,6 +73,7 @@ struct auv_proc {
     /* The journal (live): what drove this process, when (docs/running.md, Replay). */
     lcm_eventlog_t *journal;
     uint64_t handle_gen, journaled_gen; /* one record per message, however many subscriptions */
+    int64_t journal_flushed;            /* monotonic time of its last flush */
     /* Replay of a journal: its input (--replay-in) and where the outputs go (--replay-out). */
     const char *replay_in, *replay_out;
     lcm_eventlog_t *outputs;
@@ -113,7 +114,8 @@ static void on_signal(int sig)
  * Dispatch records are written when the dispatch is over, so that the reads made
  * inside it come first, as a replay needs them. */
 
-static void journal_event(lcm_eventlog_t *log, const char *channel, const void *data, size_t len, int64_t t)
+/* 0, or -1 when the log could not take the event (the replay's outputs: a full disk). */
+static int journal_event(lcm_eventlog_t *log, const char *channel, const void *data, size_t len, int64_t t)
 {
     lcm_eventlog_event_t ev = {
         .timestamp = t,
@@ -122,12 +124,30 @@ static void journal_event(lcm_eventlog_t *log, const char *channel, const void *
         .channel = (char *)channel,
         .data = (void *)data,
     };
-    if (lcm_eventlog_write_event(log, &ev) == 0) fflush(log->f);
+    return lcm_eventlog_write_event(log, &ev) == 0 && !ferror(log->f) ? 0 : -1;
 }
+
+/* The journal is written in the background of the control path: buffered, and handed to
+ * the kernel at most every JOURNAL_FLUSH_US (a process killed loses at most that much of
+ * it). A write that fails (a full disk) ends the journal, said once: the replay of this
+ * start then stops where it does. */
+#define JOURNAL_FLUSH_US 200000
 
 static void journal(auv_proc *p, const char *channel, const void *data, size_t len)
 {
-    if (p->journal) journal_event(p->journal, channel, data, len, auv_clock_now());
+    if (!p->journal) return;
+    int rc = journal_event(p->journal, channel, data, len, auv_clock_now());
+    int64_t mono = auv_clock_mono_us();
+    if (rc == 0 && mono - p->journal_flushed >= JOURNAL_FLUSH_US) {
+        rc = fflush(p->journal->f) == 0 ? 0 : -1;
+        p->journal_flushed = mono;
+    }
+    if (rc != 0) {
+        auv_warn("journal", "cannot write the journal (%s): it ends here, and a replay of this run stops here",
+                 strerror(errno));
+        lcm_eventlog_destroy(p->journal);
+        p->journal = NULL;
+    }
 }
 
 static void put_be32(uint8_t *b, uint32_t v)
@@ -206,7 +226,8 @@ void auv_proc_device_write(auv_proc *p, const char *label, const void *data, siz
     char channel[300];
     snprintf(channel, sizeof channel, "@write/%s", label);
     if (p->replay_in) {
-        if (p->outputs) journal_event(p->outputs, channel, data, len, auv_clock_now());
+        if (p->outputs && journal_event(p->outputs, channel, data, len, auv_clock_now()))
+            auv_error(p->replay_out, "cannot write the replay's outputs: %s", strerror(errno));
     } else {
         journal(p, channel, data, len);
     }
@@ -219,6 +240,7 @@ static void open_journal(auv_proc *p, int argc, char **argv)
     char path[1200];
     snprintf(path, sizeof path, "%s/%s.journal", dir, p->name);
     p->journal = lcm_eventlog_create(path, "a");
+    if (p->journal) setvbuf(p->journal->f, NULL, _IOFBF, 1 << 16);
     if (!p->journal) {
         auv_warn(path, "cannot write the journal (%s): this run cannot be replayed into %s", strerror(errno),
                  p->name);
@@ -423,7 +445,8 @@ int __wrap_lcm_publish(lcm_t *lcm, const char *channel, const void *data, unsign
 {
     auv_proc *p = proc_of(lcm);
     if (!p || !p->replay_in) return __real_lcm_publish(lcm, channel, data, len);
-    if (p->outputs) journal_event(p->outputs, channel, data, len, auv_clock_now());
+    if (p->outputs && journal_event(p->outputs, channel, data, len, auv_clock_now()))
+        auv_error(p->replay_out, "cannot write the replay's outputs: %s", strerror(errno));
     return 0;
 }
 

@@ -12,6 +12,7 @@
 /* A write as journaled: 'R' (registers) or 'C' (a coil), the address, the values; all big-endian. */
 static void journal_write(dac_link *l, char kind, int addr, const uint16_t *values, int n)
 {
+    int saved = errno; /* the request's, for the report when it failed */
     uint8_t b[3 + 2 * (AUV_DAC_MAX_OUTPUTS + 1)];
     int len = 3;
     b[0] = (uint8_t)kind;
@@ -23,6 +24,7 @@ static void journal_write(dac_link *l, char kind, int addr, const uint16_t *valu
     }
     if (l->proc)
         auv_proc_device_write(l->proc, JOURNAL_LABEL, b, (size_t)len);
+    errno = saved;
 }
 
 static bool replaying(const dac_link *l) { return l->proc && auv_proc_replaying(l->proc); }
@@ -135,10 +137,11 @@ int dac_link_write_outputs(dac_link *l, const uint16_t *regs)
 {
     if (!l->connected)
         return -1;
-    journal_write(l, 'R', l->map.ao_register, regs, l->map.n_outputs);
+    /* The module first, the journal after: nothing but the request between a command and the thrusters. */
     bool ok = replaying(l) ? true
                            : modbus_write_registers(l->ctx, l->map.ao_register, l->map.n_outputs, regs) ==
                                  l->map.n_outputs;
+    journal_write(l, 'R', l->map.ao_register, regs, l->map.n_outputs);
     if (!outcome(l, ANSWER_LABEL, ok, 1)) {
         lost(l, "writing the analog outputs");
         return -1;
@@ -159,8 +162,8 @@ int dac_link_write_coil(dac_link *l, int coil, bool on)
     if (!l->connected)
         return -1;
     uint16_t v = on;
-    journal_write(l, 'C', coil, &v, 1);
     bool ok = replaying(l) ? true : modbus_write_bit(l->ctx, coil, on ? 1 : 0) == 1;
+    journal_write(l, 'C', coil, &v, 1);
     if (!outcome(l, ANSWER_LABEL, ok, 1)) {
         lost(l, "writing a digital output");
         return -1;
