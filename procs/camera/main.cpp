@@ -15,8 +15,9 @@ int main(int argc, char **argv)
     int status;
     auv_proc *p = auv_proc_start(argc, argv, &spec, &status);
     if (!p) return status;
-    // Vision on one core: the camera must not take the machine from control.
-    cv::setNumThreads(1);
+    // Vision on one core: the camera must not take the machine from control. A replay
+    // (nothing else runs) may use them all: the detector's results do not depend on it.
+    cv::setNumThreads(auv_proc_replaying(p) ? -1 : 1);
     static Camera cam;
     if (camera_init(&cam, p) != 0) {
         auv_proc_free(p);
