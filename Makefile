@@ -40,7 +40,9 @@ PKGS := lcm glib-2.0 libmodbus opencv4 eigen3 cmocka
 # System headers as -isystem so their warnings never fail our build.
 PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags $(PKGS) 2>/dev/null))
 OPENCV_LIBS := -lopencv_videoio -lopencv_imgcodecs -lopencv_imgproc -lopencv_core
-LDLIBS = -Wl,--as-needed $(OPENCV_LIBS) -lmodbus -llcm -lglib-2.0 -lcmocka -lutil -lpthread -lm
+# lib/proc wraps liblcm's subscribe and publish (the journal and its replay, lib/proc/proc.h).
+LCM_WRAP := -Wl,--wrap=lcm_subscribe,--wrap=lcm_unsubscribe,--wrap=lcm_publish
+LDLIBS = $(LCM_WRAP) -Wl,--as-needed $(OPENCV_LIBS) -lmodbus -llcm -lglib-2.0 -lz -lcmocka -lutil -lpthread -lm
 
 # One warning list for C and C++.
 WARN := -Wall -Wextra -Wshadow -Wformat=2 -Wundef -Wpointer-arith -Wwrite-strings \
@@ -92,13 +94,13 @@ LOGGER_QUEUE := $(BUILD)/lib/auv-logger-queue.so
 UVC_EMU   := $(BUILD)/lib/auv-uvc-emu.so
 
 .PHONY: all build-all deps test test-unit test-py run bench-lcm spy fuzz fuzz-build clean \
-        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load valgrind replay plot sweep test-faults \
+        bench-vm bench-control bench-sim bench-vision bench-sensors bench-load bench-replay valgrind replay plot sweep test-faults \
         topside bench-topside
 
 # Public targets run the set-up, then a second make that sees the installed
 # packages when it parses (pkg-config is read then).
 all test test-unit test-py plot sweep run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load \
-  valgrind spy fuzz replay test-faults topside bench-topside: deps
+  bench-replay valgrind spy fuzz replay test-faults topside bench-topside: deps
 deps:
 	@script/deps
 all:
@@ -210,11 +212,13 @@ run:
 	@$(MAKE) --no-print-directory build-all
 	$(PYTHON) script/auv-run --config $(or $(CONFIG),config/sim.conf) --mission $(MISSION) --warp $(WARP)
 
-# Plays a recorded run into a fresh behavior process alone: identical, or the first difference.
+# Plays a recorded run into one fresh process alone (PROC=, default behavior): identical,
+# or the first difference (script/auv-replay, docs/running.md).
+PROC ?= behavior
 replay:
-	@test -n "$(LOG)" || { echo "usage: make replay LOG=logs/<run>/mission.lcmlog"; exit 2; }
+	@test -n "$(LOG)" || { echo "usage: make replay LOG=logs/<run>/mission.lcmlog [PROC=behavior|propulsion|depth|dvl|altimeter|acoustics|dac|front|down]"; exit 2; }
 	@$(MAKE) --no-print-directory build-all
-	$(PYTHON) script/auv-replay $(LOG)
+	$(PYTHON) script/auv-replay --proc $(PROC) $(LOG)
 
 # The picture of a run (what auv-run draws at the end): make plot RUN=logs/<run>
 plot:
@@ -245,7 +249,7 @@ topside:
 	$(PYTHON) script/auv-topside
 
 # Each benchmark is a program in bench/<name>/run, given the build folder.
-bench-control bench-sim bench-vision bench-sensors bench-load bench-topside:
+bench-control bench-sim bench-vision bench-sensors bench-load bench-topside bench-replay:
 	@$(MAKE) --no-print-directory build-all
 	$(PYTHON) bench/$(subst bench-,,$@)/run --build $(BUILD)
 # The demo mission with our processes under valgrind's memcheck (script/valgrind-mission).

@@ -88,6 +88,9 @@ ssize_t serial_reader_read(serial_reader *r)
     }
     if (serial_recorder_write(&r->recorder, auv_framer_tail(&r->framer), (size_t)n) != 0)
         auv_error(r->recorder.path, "recording stopped: %s", strerror(errno));
+    /* A live line's bytes drive the process: journaled (a recording is its own journal). */
+    if (!r->is_file)
+        auv_proc_device_input(r->p, r->spec.section, auv_framer_tail(&r->framer), (size_t)n);
     auv_framer_push(&r->framer, (size_t)n);
     return n;
 }
@@ -104,6 +107,22 @@ static void drain(serial_reader *r)
         r->spec.on_record(r->spec.user, st, rec, len);
     }
     serial_reader_count_garbage(r, r->framer.garbage_bytes - garbage);
+}
+
+/* Replay of a journal: the line's bytes as they were read, in the same pieces. */
+static void on_replayed_input(auv_proc *p, const void *data, size_t len, void *user)
+{
+    (void)p;
+    serial_reader *r = user;
+    const uint8_t *d = data;
+    while (len > 0) {
+        size_t space = auv_framer_space(&r->framer), n = len < space ? len : space;
+        memcpy(auv_framer_tail(&r->framer), d, n);
+        auv_framer_push(&r->framer, n);
+        drain(r);
+        d += n;
+        len -= n;
+    }
 }
 
 static void on_readable(auv_proc *p, int fd, short revents, void *user)
@@ -162,7 +181,7 @@ serial_reader *serial_reader_start(auv_proc *p, const serial_reader_spec *spec)
     if (!(r->rate_hz > 0.0))
         r->rate_hz = spec->default_rate_hz > 0.0 ? spec->default_rate_hz : 1.0;
     const char *output = auv_proc_string(p, key(spec, "output", k, sizeof k), "");
-    if (output && *output) {
+    if (output && *output && !auv_proc_replaying(p)) {
         if (serial_recorder_open(&r->recorder, output) != 0)
             auv_error(output, "cannot record raw input: %s", strerror(errno));
         else
@@ -176,6 +195,12 @@ serial_reader *serial_reader_start(auv_proc *p, const serial_reader_spec *spec)
     r->c_open_failures = auv_proc_counter(p, "open_failures");
     serial_reopen_init(&r->reopen, 500000, 10000000);
     r->retry_timer = auv_proc_add_timer(p, RETRY_TICK_US, serial_reader_on_retry_tick, r);
+    if (auv_proc_replaying(p)) {
+        /* The journal holds what the line gave: the device is not opened. */
+        auv_proc_replay_device(p, spec->section, on_replayed_input, r);
+        auv_info("%s: replaying its input from the journal", r->device);
+        return r;
+    }
     serial_reader_try_open(r);
     return r;
 }

@@ -108,8 +108,9 @@ void serial_reader_try_open(serial_reader *r)
 
 void serial_reader_on_retry_tick(auv_proc *p, void *user)
 {
-    (void)p;
     serial_reader *r = user;
+    if (auv_proc_replaying(p))
+        return;
     if (r->fd < 0 && !r->finished && serial_reopen_due(&r->reopen, auv_clock_now()))
         serial_reader_try_open(r);
 }

@@ -2,9 +2,10 @@
  *
  * Live: a 100 ms timer publishes TICK with the latest STATE and the frames and
  * pings received since the last tick; the handlers run when that TICK comes back
- * through LCM. Replay (--lcm-url file://LOG?speed=0 --replay-out FILE): the ticks,
- * states, frames and pings come from the log, no timer runs, and the decisions go
- * into FILE (an LCM log) to be compared with the recorded ones. */
+ * through LCM. Replay of the log (--lcm-url file://LOG?speed=0 --replay-out FILE):
+ * the ticks, states, frames and pings come from the log, no timer runs, and the
+ * decisions go into FILE (an LCM log) to be compared with the recorded ones. Replay
+ * of its journal (--replay-in): as live, on the journal's instants (lib/proc). */
 #include "behavior.h"
 
 #include "clock/clock.h"
@@ -31,13 +32,12 @@ static int on_option(void *user, const char *opt, const char *arg)
         o->check = true;
         return 1;
     }
-    if (!strcmp(opt, "--mission") || !strcmp(opt, "--replay-out") || !strcmp(opt, "--budget")) {
+    if (!strcmp(opt, "--mission") || !strcmp(opt, "--budget")) {
         if (!arg) {
             fprintf(stderr, "auv-behavior: %s needs a value\n", opt);
             return -1;
         }
         if (!strcmp(opt, "--mission")) o->mission = arg;
-        else if (!strcmp(opt, "--replay-out")) o->replay_out = arg;
         else o->budget = strtod(arg, NULL);
         return 2;
     }
@@ -204,7 +204,6 @@ int main(int argc, char **argv)
         .summary = "runs the mission: the script VM, its behaviors and their events",
         .options_help = "  --mission FILE.auv     the mission (default: behavior.mission in the configuration)\n"
                         "  --budget N             instructions per handler call (default behavior.budget)\n"
-                        "  --replay-out FILE      replay: write the decisions to FILE (an LCM log) instead of the bus\n"
                         "  --check                compile the mission with the vehicle's built-ins, report, exit\n",
         .option = on_option,
         .user = &o,
@@ -212,12 +211,17 @@ int main(int argc, char **argv)
     int status;
     auv_proc *p = auv_proc_start(argc, argv, &spec, &status);
     if (!p) return status;
+    /* --replay-out (lib/proc's): the decisions go to FILE (an LCM log) instead of the bus. */
+    o.replay_out = auv_proc_replay_out(p);
 
     mission m;
     memset(&m, 0, sizeof m);
     m.proc = p;
     m.mission_path = o.mission ? o.mission : auv_proc_string(p, "behavior.mission", NULL);
-    m.replay = o.replay_out != NULL;
+    /* Replayed from its journal (--replay-in), the behavior runs as it did live: its
+     * timer and its ticks as the journal has them, its publications to the replay's
+     * outputs (lib/proc). Replayed from the log alone, it runs on the recorded ticks. */
+    m.replay = o.replay_out != NULL && !auv_proc_replaying(p);
     m.errors = auv_proc_counter(p, "errors");
     m.ticks = auv_proc_counter(p, "ticks");
     m.dropped_inputs = auv_proc_counter(p, "dropped_inputs");

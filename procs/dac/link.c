@@ -7,6 +7,48 @@
 #include <errno.h>
 #include <string.h>
 
+#define JOURNAL_LABEL "dac"
+
+/* A write as journaled: 'R' (registers) or 'C' (a coil), the address, the values; all big-endian. */
+static void journal_write(dac_link *l, char kind, int addr, const uint16_t *values, int n)
+{
+    int saved = errno; /* the request's, for the report when it failed */
+    uint8_t b[3 + 2 * (AUV_DAC_MAX_OUTPUTS + 1)];
+    int len = 3;
+    b[0] = (uint8_t)kind;
+    b[1] = (uint8_t)(addr >> 8);
+    b[2] = (uint8_t)addr;
+    for (int i = 0; i < n && i <= AUV_DAC_MAX_OUTPUTS; i++) {
+        b[len++] = (uint8_t)(values[i] >> 8);
+        b[len++] = (uint8_t)values[i];
+    }
+    if (l->proc)
+        auv_proc_device_write(l->proc, JOURNAL_LABEL, b, (size_t)len);
+    errno = saved;
+}
+
+static bool replaying(const dac_link *l) { return l->proc && auv_proc_replaying(l->proc); }
+
+/* What the module did (a connection attempt's outcome, a write answered or not) is
+ * an input like its registers: journaled live as a one-byte read, and replayed as
+ * it was. `live` is the outcome live; in replay the journal's (`fallback` when it
+ * has none). */
+static uint8_t outcome(dac_link *l, const char *label, uint8_t live, uint8_t fallback)
+{
+    if (!l->proc)
+        return live;
+    if (!replaying(l)) {
+        auv_proc_device_read(l->proc, label, &live, 1);
+        return live;
+    }
+    uint8_t b;
+    return auv_proc_replay_read(l->proc, label, &b, 1) == 1 ? b : fallback;
+}
+
+enum { LINK_NOT_DUE = 0, LINK_CONNECTED = 1, LINK_FAILED = 2 };
+#define LINK_LABEL "dac.link"
+#define ANSWER_LABEL "dac.answer"
+
 void dac_link_init(dac_link *l)
 {
     l->ctx = NULL;
@@ -45,18 +87,34 @@ bool dac_link_poll(dac_link *l)
 {
     if (l->connected)
         return true;
-    if (!auv_backoff_due(&l->retry, auv_clock_mono_us()))
-        return false;
-    char err[400];
-    l->ctx = auv_modbus_link_new(&l->addr, l->slave, l->timeout_us, err, sizeof err);
-    if (!l->ctx) {
-        auv_error(l->name, "%s", err);
-        l->retry.next_us = auv_clock_mono_us() + l->retry_max_us; /* a bad address: no quick retries */
-        return false;
-    }
-    if (modbus_connect(l->ctx) == -1) {
-        lost(l, "connect");
-        return false;
+    if (replaying(l)) {
+        uint8_t was = outcome(l, LINK_LABEL, 0, LINK_CONNECTED);
+        if (was == LINK_NOT_DUE)
+            return false;
+        if (was == LINK_FAILED) {
+            errno = ECONNREFUSED;
+            lost(l, "connect (as in the run)");
+            return false;
+        }
+    } else {
+        if (!auv_backoff_due(&l->retry, auv_clock_mono_us())) {
+            outcome(l, LINK_LABEL, LINK_NOT_DUE, 0);
+            return false;
+        }
+        char err[400];
+        l->ctx = auv_modbus_link_new(&l->addr, l->slave, l->timeout_us, err, sizeof err);
+        if (!l->ctx) {
+            outcome(l, LINK_LABEL, LINK_FAILED, 0);
+            auv_error(l->name, "%s", err);
+            l->retry.next_us = auv_clock_mono_us() + l->retry_max_us; /* a bad address: no quick retries */
+            return false;
+        }
+        if (modbus_connect(l->ctx) == -1) {
+            outcome(l, LINK_LABEL, LINK_FAILED, 0);
+            lost(l, "connect");
+            return false;
+        }
+        outcome(l, LINK_LABEL, LINK_CONNECTED, 0);
     }
     l->connected = true;
     /* Whatever the outputs held before (a previous run, or commands from
@@ -79,7 +137,12 @@ int dac_link_write_outputs(dac_link *l, const uint16_t *regs)
 {
     if (!l->connected)
         return -1;
-    if (modbus_write_registers(l->ctx, l->map.ao_register, l->map.n_outputs, regs) != l->map.n_outputs) {
+    /* The module first, the journal after: nothing but the request between a command and the thrusters. */
+    bool ok = replaying(l) ? true
+                           : modbus_write_registers(l->ctx, l->map.ao_register, l->map.n_outputs, regs) ==
+                                 l->map.n_outputs;
+    journal_write(l, 'R', l->map.ao_register, regs, l->map.n_outputs);
+    if (!outcome(l, ANSWER_LABEL, ok, 1)) {
         lost(l, "writing the analog outputs");
         return -1;
     }
@@ -98,7 +161,10 @@ int dac_link_write_coil(dac_link *l, int coil, bool on)
 {
     if (!l->connected)
         return -1;
-    if (modbus_write_bit(l->ctx, coil, on ? 1 : 0) != 1) {
+    uint16_t v = on;
+    bool ok = replaying(l) ? true : modbus_write_bit(l->ctx, coil, on ? 1 : 0) == 1;
+    journal_write(l, 'C', coil, &v, 1);
+    if (!outcome(l, ANSWER_LABEL, ok, 1)) {
         lost(l, "writing a digital output");
         return -1;
     }
@@ -109,10 +175,37 @@ int dac_link_write_coil(dac_link *l, int coil, bool on)
     return 0;
 }
 
+static int read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply);
+
 int dac_link_read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply)
 {
     if (!l->connected)
         return -1;
+    const auv_dac_map *m = &l->map;
+    size_t n_bytes = (size_t)(m->n_inputs + 1) * sizeof(uint16_t);
+    uint16_t got[AUV_DAC_MAX_INPUTS + 1];
+    if (replaying(l)) {
+        /* What the module answered, as journaled; none: the read failed then. */
+        if (auv_proc_replay_read(l->proc, JOURNAL_LABEL, got, sizeof got) != (long)n_bytes) {
+            auv_warn(l->name, "the journal has no register read here (the module did not answer): link lost");
+            dac_link_close(l);
+            return -1;
+        }
+        memcpy(inputs, got, (size_t)m->n_inputs * sizeof *inputs);
+        *supply = got[m->n_inputs];
+        return 0;
+    }
+    if (read_inputs(l, inputs, supply))
+        return -1;
+    memcpy(got, inputs, (size_t)m->n_inputs * sizeof *inputs);
+    got[m->n_inputs] = *supply;
+    if (l->proc)
+        auv_proc_device_read(l->proc, JOURNAL_LABEL, got, n_bytes);
+    return 0;
+}
+
+static int read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply)
+{
     const auv_dac_map *m = &l->map;
     /* One request when the supply register follows the inputs (the default
      * map), two otherwise. */
