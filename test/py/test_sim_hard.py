@@ -30,3 +30,4 @@ def test_the_demo_completes_in_the_hard_pool(tmp_path, lcm_url):
     # The water really moved: the evaluated configuration has the current and the estimate.
     evaluated = (tmp_path / 'hard' / 'config.evaluated.conf').read_text()
     assert 'sim.current = [0.14, 0.14, 0]' in evaluated and 'propulsion.ki_velocity = 1' in evaluated
+    assert 'sweep.current_speed = {0.1, 0.3}' in evaluated  # the ranges a sweep of this pool draws from

@@ -49,7 +49,7 @@ def test_worlds_are_drawn_from_the_ranges_and_named_for_good():
     assert all(4 <= b[0] <= 4.5 for i in range(50) for b in sw.draw_world(1, i, narrowed)['bins'])
     with pytest.raises(SystemExit, match='sweep.bin_q is not a sweep range'):
         sw.ranges_from({'sweep.bin_q': [1, 2]})
-    with pytest.raises(SystemExit, match=r'sweep.bin_x must be \[low, high\]'):
+    with pytest.raises(SystemExit, match=r'sweep.bin_x must be \{low, high\}'):
         sw.ranges_from({'sweep.bin_x': [5, 4]})
 
 
