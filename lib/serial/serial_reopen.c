@@ -9,7 +9,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "auv_heartbeat_t.h"
+#include <auv_heartbeat_t.h>
 #include "clock/clock.h"
 #include "log/log.h"
 

@@ -5,7 +5,7 @@
 
 #include <string.h>
 
-#include "auv_heartbeat_t.h"
+#include <auv_heartbeat_t.h>
 #include "log/log.h"
 
 int64_t serial_replay_gap_us(int64_t prev_time, int64_t next_time, double rate_hz)

@@ -4,8 +4,8 @@
 #include <string.h>
 
 #include "acoustics/acoustics.h"
-#include "auv_ping_t.h"
-#include "auv_vehicle_state_t.h"
+#include <auv_ping_t.h>
+#include <auv_vehicle_state_t.h>
 #include "clock/clock.h"
 #include "log/log.h"
 #include "proc/proc.h"

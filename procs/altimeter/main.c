@@ -3,7 +3,7 @@
 #include <string.h>
 
 #include "altimeter/altimeter.h"
-#include "auv_altitude_t.h"
+#include <auv_altitude_t.h>
 #include "clock/clock.h"
 #include "dump.h"
 #include "log/log.h"

@@ -15,7 +15,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "auv_heartbeat_t.h"
+#include <auv_heartbeat_t.h>
 #include "clock/clock.h"
 #include "log/log.h"
 

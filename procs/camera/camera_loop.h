@@ -8,9 +8,9 @@
 
 #include <opencv2/core.hpp>
 
-#include "auv_camera_cmd_t.h"
-#include "auv_frame_event_t.h"
-#include "auv_vehicle_state_t.h"
+#include <auv_camera_cmd_t.h>
+#include <auv_frame_event_t.h>
+#include <auv_vehicle_state_t.h>
 #include "backoff/backoff.h"
 #include "command/command.h"
 #include "proc/proc.h"

@@ -3,9 +3,9 @@
 #include <math.h>
 #include <string.h>
 
-#include "auv_altitude_t.h"
-#include "auv_dac_in_t.h"
-#include "auv_depth_t.h"
+#include <auv_altitude_t.h>
+#include <auv_dac_in_t.h>
+#include <auv_depth_t.h>
 #include "clock/clock.h"
 #include "log/log.h"
 #include "nav/nav.h"

@@ -5,8 +5,8 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "auv_dvl_t.h"
-#include "auv_vehicle_state_t.h"
+#include <auv_dvl_t.h>
+#include <auv_vehicle_state_t.h>
 #include "clock/clock.h"
 #include "log/log.h"
 

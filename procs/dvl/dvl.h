@@ -6,8 +6,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "auv_altitude_t.h"
-#include "auv_depth_t.h"
+#include <auv_altitude_t.h>
+#include <auv_depth_t.h>
 #include "clock/clock.h"
 #include "nav/nav.h"
 #include "pd0/pd0.h"

@@ -12,7 +12,7 @@
 
 #include <stdint.h>
 
-#include "auv_sim_fault_t.h"
+#include <auv_sim_fault_t.h>
 #include "dac_server.h"
 #include "dvl_device.h"
 #include "noise.h"

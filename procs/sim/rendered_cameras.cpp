@@ -19,8 +19,8 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
-#include "auv_camera_cmd_t.h"
-#include "auv_frame_event_t.h"
+#include <auv_camera_cmd_t.h>
+#include <auv_frame_event_t.h>
 #include "clock/clock.h"
 #include "log/log.h"
 extern "C" {

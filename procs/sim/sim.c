@@ -4,7 +4,7 @@
 #include <poll.h>
 #include <string.h>
 
-#include "auv_camera_cmd_t.h"
+#include <auv_camera_cmd_t.h>
 #include "clock/clock.h"
 #include "log/log.h"
 #include "truth.h"

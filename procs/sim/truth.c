@@ -2,7 +2,7 @@
 
 #include <string.h>
 
-#include "auv_sim_truth_t.h"
+#include <auv_sim_truth_t.h>
 
 void sim_truth_publish(lcm_t *lcm, const sim_world *w, int64_t utime)
 {
