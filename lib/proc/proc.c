@@ -870,6 +870,9 @@ int auv_proc_step(auv_proc *p, int64_t max_wait_us)
 {
     sigset_t unblocked;
     pthread_sigmask(SIG_SETMASK, NULL, &unblocked);
+    /* As auv_proc_run does: the start's instant ends where the loop begins (a driver that
+     * steps the loop itself would otherwise see the clock stand still, and no timer run). */
+    auv_clock_release();
     return run_pass(p, max_wait_us < 0 ? 0 : max_wait_us, &unblocked);
 }
 
