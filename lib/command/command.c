@@ -108,7 +108,11 @@ auv_command_verifier *auv_command_verifier_new(const char *key_path, const char 
 auv_command_verifier *auv_command_verifier_for(auv_proc *p)
 {
     const char *key = auv_proc_string(p, "topside.key_file", NULL);
-    char *counter = key && *key ? g_strdup_printf("%s.%s.counter", key, auv_proc_name(p)) : NULL;
+    /* A replay from the journal decides as the run did: its counter starts where the run's
+     * did (from nothing kept) and is never written, or the run's own last command would make
+     * every replayed one look like a replay attack. */
+    char *counter = key && *key && !auv_proc_replaying(p) ? g_strdup_printf("%s.%s.counter", key, auv_proc_name(p))
+                                                          : NULL;
     auv_command_verifier *v = auv_command_verifier_new(key, counter);
     g_free(counter);
     /* Not a warning: most runs have no console; each refused command is an error. */
