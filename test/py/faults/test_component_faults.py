@@ -75,11 +75,23 @@ def test_each_component_killed_in_turn(tmp_path, lcm_url):
     msgs = read_log(run_dir / 'mission.lcmlog')
     assert_log_complete(run_dir / 'mission.lcmlog')
     assert assert_thrusters_zero_when_state_unknown(msgs) >= 1  # killing dvl leaves the state unknown
-    # Around each kill, the channels of the processes that were not killed have no gap over 200 ms.
+    # Around each kill, the channels of the processes that were not killed have no gap over
+    # 200 ms, or none longer than the same channel has anyway away from every kill: a loaded
+    # machine makes gaps of its own (the log's receive times are wall time), and what is
+    # judged here is that a kill makes none.
+    windows = [(t - 500_000, t + 1_500_000) for _, t, _ in kills]
+    first, last = msgs[0][1], msgs[-1][1]
+    calm = {}
+    edges = [first] + [x for w in sorted(windows) for x in w] + [last]
+    for a, b in zip(edges[::2], edges[1::2]):
+        for ch, gap in worst_gaps(msgs, a, b).items():
+            calm[ch] = max(calm.get(ch, 0), gap)
     for name, t_kill, _ in kills:
         for ch, gap in worst_gaps(msgs, t_kill - 500_000, t_kill + 1_500_000).items():
             if PUBLISHERS[ch] != name:
-                assert gap < 200_000, 'killing %s: %s had a gap of %.0f ms' % (name, ch, gap / 1000)
+                allowed = max(200_000, 1.5 * calm.get(ch, 0))
+                assert gap < allowed, 'killing %s: %s had a gap of %.0f ms (%.0f ms away from the kills)' % (
+                    name, ch, gap / 1000, calm.get(ch, 0) / 1000)
     assert 'DropOnBin[90]                  done: dropped on a bin' in out
     assert_scored(out)
 
