@@ -183,14 +183,19 @@ def publish_sim_frame(bus, seq, payload, width=640, height=480):
     bus.publish('SIM_FRAME_DOWN', m)
 
 
+def frame_with_a_bin(folder, labels):
+    """The first generated frame with a whole bin in view: its label and its JPEG bytes."""
+    label = next(l for l in labels if any(b['full'] for b in l['bins']))
+    return label, open(folder / label['file'], 'rb').read()
+
+
 def test_frames_from_the_simulator(bin_path, run_dir, proc_env, lcm_url, frames):
     folder, labels = frames
     bus = Bus(lcm_url, {'FRAME_DOWN': frame_event_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
     p = start_camera(bin_path, run_dir, proc_env, lcm_url, 'down', 'source = "sim";\n')
     try:
         awake(bus, 'down')
-        with_bins = next(l for l in labels if any(b['full'] for b in l['bins']))
-        data = open(folder / with_bins['file'], 'rb').read()
+        with_bins, data = frame_with_a_bin(folder, labels)
 
         def sim_frame(seq, payload):
             publish_sim_frame(bus, seq, payload)
@@ -281,8 +286,7 @@ def test_bad_frames_from_the_simulator_are_named_and_skipped(bin_path, run_dir, 
     p = start_camera(bin_path, run_dir, proc_env, lcm_url, 'down', 'source = "sim";\n')
     try:
         awake(bus, 'down')
-        with_bins = next(l for l in labels if any(b['full'] for b in l['bins']))
-        data = open(folder / with_bins['file'], 'rb').read()
+        with_bins, data = frame_with_a_bin(folder, labels)
 
         def sim_frame(seq, payload, width=640, height=480):
             publish_sim_frame(bus, seq, payload, width, height)
