@@ -108,8 +108,10 @@ def test_behaviors_run_in_order_and_errors_end_only_the_behavior(bin_path, proc_
     assert abs(wp[0].heading - 1.5707963267948966) < 1e-12
     assert any(w.mode == auv.waypoint_t.MODE_HOLD and w.depth == 1.0 for w in wp)
     assert wp[-1].mode == auv.waypoint_t.MODE_IDLE  # the mission's end leaves the thrusters at zero
-    # The state log has a line a pass, the event log the decisions.
-    assert len((run_dir / 'state.log').read_text().splitlines()) >= 8
+    # The state log has a line a pass, the event log the decisions. The passes the mission
+    # must have made: Counter's three thinks, one each for the three that fail on their first
+    # think, and at least one of HoldDepth's (more when the machine keeps the timer's pace).
+    assert len((run_dir / 'state.log').read_text().splitlines()) >= 3 + 3 + 1
     assert 'leave Counter: done' in (run_dir / 'events.log').read_text()
 
 

@@ -216,8 +216,8 @@ def test_zero_on_sigterm(tcp_setup, bus):
     assert peer.wait_write(lambda w: w['fc'] == 16 and not all_zero(w)) is not None
     n = len(peer.writes())
     assert dac.stop() == 0
-    after = peer.writes()[n:]
-    assert any(all_zero(w) for w in after), after
+    # The last write left before the process exited; the peer may still be reading it.
+    assert peer.wait_write(all_zero, start=n) is not None, peer.writes()[n:]
     regs = [w for w in peer.writes(16)]
     assert all_zero(regs[-1])
 

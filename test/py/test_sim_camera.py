@@ -58,10 +58,14 @@ def test_down_camera_frames_only_while_on_and_showing_the_bin_below(bin_path, ru
     # depends on the machine's load, not on the simulator).
     assert n_on >= 4, '%d frames in 2.2 s at 5 a second' % n_on
     spacing = [(b.utime - a.utime) / 1e6 for a, b in zip(frames.msgs, frames.msgs[1:n_on])]
-    assert sum(spacing) / len(spacing) == pytest.approx(0.2, rel=0.1), spacing
+    # Five a second of the simulator's clock, never faster; a frame the renderer (nice 5, on a
+    # thread of its own) could not draw in time is skipped, so a loaded machine shows longer gaps.
+    assert min(spacing) > 0.19, spacing
+    assert sorted(spacing)[len(spacing) // 2] == pytest.approx(0.2, rel=0.05), spacing
     assert n_after == n_on, 'frames kept coming after MODE_OFF'
     seqs = [m.sequence for m in frames.msgs]
-    assert seqs == list(range(len(seqs)))
+    # Counted from the first; a gap is a frame the renderer skipped, so the receiver can tell.
+    assert seqs[0] == 0 and all(b > a for a, b in zip(seqs, seqs[1:])), seqs
     m = frames.msgs[-1]
     assert (m.camera, m.encoding, m.channels, m.n_detections) == ('down', 'jpeg', 3, 0)
     assert 0 < m.size <= 60000

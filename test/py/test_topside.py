@@ -153,7 +153,8 @@ def test_playback_scrubs_to_the_pose_recorded_there(live):
     target = states[int(len(states) * 0.4)]
     later = states[int(len(states) * 0.4) + 3]
     when = (target.utime + later.utime) // 2  # between two states: the page shows the earlier
-    shown = max((s for s in states if s.utime <= when), key=lambda s: s.utime)
+    # The page shows the last STATE in the log at or before that time (two may share a utime).
+    shown = [s for s in states if s.utime <= when][-1]
     bridge = Bridge(['--log', str(log)], log_path=str(live.tmp / 'playback.out'))
     try:
         # The session's browser: playwright's sync API drives one at a time.
