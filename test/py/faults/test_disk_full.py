@@ -2,6 +2,7 @@
 no process dies, each reports the error once, and logging resumes when space returns.
 The filesystem is a tmpfs mounted in a mount namespace of the test's own (userns.py), so
 the test needs no root; the mission runs inside that namespace and so do the checks."""
+import bisect
 import os
 import subprocess
 import sys
@@ -29,7 +30,14 @@ def mission_on_a_small_disk(tmp_path, lcm_url):
     events = {}
 
     def fill(p):
-        time.sleep(4.0)  # the mission is under way
+        # The mission is under way: the behavior has written state lines for a few seconds of
+        # mission time (waiting on the run, not on the wall clock, which a loaded machine stretches).
+        state = small_fs / 'full' / 'state.log'
+        end = time.monotonic() + 300
+        while time.monotonic() < end and p.poll() is None:
+            if state.exists() and len(state.read_text().splitlines()) >= 30:
+                break
+            time.sleep(0.1)
         with open(filler, 'wb') as f:
             try:
                 while True:
@@ -75,11 +83,17 @@ def mission_on_a_small_disk(tmp_path, lcm_url):
     # Nothing was lost: the behavior's state log has its line for every tick the LCM log holds,
     # across the full spell (each line names its tick by the mission time it carries).
     lines = (run / 'state.log').read_text().splitlines()
-    logged = {round(float(l.split(' t ')[1].split()[0]), 3) for l in lines if ' t ' in l}
+    logged = sorted(float(l.split(' t ')[1].split()[0]) for l in lines if ' t ' in l)
     ticks = [auv.tick_t.decode(e.data).utime for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')
              if e.channel == 'TICK']
-    elapsed = [round((u - ticks[0]) / 1e6, 3) for u in ticks]
-    elapsed = [t for t in elapsed if t <= max(logged)]  # the ticks after the mission's end write none
+    elapsed = [(u - ticks[0]) / 1e6 for u in ticks]
+    elapsed = [t for t in elapsed if t <= logged[-1] + 0.001]  # the ticks after the mission's end write none
     assert len(elapsed) > 100
-    missing = [t for t in elapsed if t not in logged]
+
+    def has_line(t):
+        # The line prints its time to the millisecond, rounded by C from the process's own
+        # arithmetic: a time on a half millisecond may round either way. Ticks are 100 ms apart.
+        i = bisect.bisect_left(logged, t - 0.0011)
+        return i < len(logged) and logged[i] <= t + 0.0011
+    missing = [round(t, 4) for t in elapsed if not has_line(t)]
     assert not missing, 'ticks with no state line: %s' % missing[:10]
