@@ -118,7 +118,8 @@ class Truth:
         import lcm
         from auv import sim_truth_t
         self._type = sim_truth_t
-        self.lc = lcm.LCM(url)
+        from bus import listening
+        self.lc = lcm.LCM(listening(url))
         self.msgs = []
         self._lock = threading.Lock()
         self._sub = self.lc.subscribe('SIM_TRUTH', self._on)
