@@ -16,7 +16,7 @@ from simrun import Truth
 from topsidekit import Bridge, browser, command, key_set, make_key
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-WARP = 4
+WARP = 2  # the mission lasts long enough for the page's checks beside a loaded machine
 WAIT_MS = 240_000  # what a loaded machine may take; the conditions are on message time
 
 
@@ -27,11 +27,6 @@ class Live:
         self.tmp = tmp
         self.key = make_key(tmp)
         sets = ['--set', key_set(self.key)]
-        self.run = subprocess.Popen(
-            [sys.executable, os.path.join(ROOT, 'script', 'auv-run'), '--config', os.path.join(ROOT, 'config', 'sim.conf'),
-             '--mission', os.path.join(ROOT, 'script', 'missions', 'demo.auv'), '--warp', str(WARP), '--run', 'live',
-             '--logs', str(tmp), '--lcm-url', lcm_url, '--no-plot'] + sets,
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.run_dir = tmp / 'live'
         self.truth = Truth(lcm_url)
         self.lc = lcm.LCM(lcm_url)
@@ -42,6 +37,14 @@ class Live:
         self.page_errors = []
         self.page.on('pageerror', lambda e: self.page_errors.append(str(e)))
         self.page.goto(self.bridge.url)
+        # The mission starts once the page is up: on a loaded machine the browser's start
+        # took longer than the whole mission at warp 4.
+        self.page.wait_for_function("window.topside && window.topside.mode === 'live'", timeout=WAIT_MS)
+        self.run = subprocess.Popen(
+            [sys.executable, os.path.join(ROOT, 'script', 'auv-run'), '--config', os.path.join(ROOT, 'config', 'sim.conf'),
+             '--mission', os.path.join(ROOT, 'script', 'missions', 'demo.auv'), '--warp', str(WARP), '--run', 'live',
+             '--logs', str(tmp), '--lcm-url', lcm_url, '--no-plot'] + sets,
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.output = None
 
     def js(self, expr):
@@ -75,7 +78,8 @@ def live(tmp_path_factory):
 
 
 def test_the_page_loads_live(live):
-    live.wait("window.topside.mode === 'live' && Object.keys(window.topside.heartbeats).length >= 5")
+    live.wait("window.topside.mode === 'live' && ['behavior', 'dvl', 'propulsion', 'depth'].every("
+              "n => n in window.topside.heartbeats)")
     assert live.page.inner_text('#mode') == 'live'
     assert 'no arming state on the bus' in live.page.inner_text('#arming')
     assert not live.page.locator('#abort').is_disabled()  # the key is there: commands may be sent
