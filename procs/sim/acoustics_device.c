@@ -5,13 +5,12 @@
 #include <string.h>
 
 
-int sim_acoustics_init(sim_acoustics *a, const auv_config *cfg, const auv_pool *pool, uint32_t seed, char *err,
-                       size_t errlen)
+/* The array as it truly is: sim.hydrophones when set (the same number of them), so that a
+ * run shows what a vehicle with a mismeasured array records (script/auv-calibrate
+ * hydrophones must recover it, docs/calibration.md), else acoustics.hydrophones. */
+static size_t read_true_array(auv_config_reader *s, const auv_config *cfg, sim_acoustics *a)
 {
-    memset(a, 0, sizeof *a);
-    auv_config_reader s;
-    auv_config_reader_init(&s, cfg);
-    size_t n = auv_config_read_vec3s(&s, "acoustics.hydrophones", a->position, ACOUSTICS_MAX_HYDROPHONES, 0);
+    size_t n = auv_config_read_vec3s(s, "acoustics.hydrophones", a->position, ACOUSTICS_MAX_HYDROPHONES, 0);
     if (!auv_config_has(cfg, "acoustics.hydrophones")) {
         /* No array configured: a 0.15 m square one under the vehicle's centre. */
         static const double square[4][3] = {{0.075, 0.075, -0.2}, {-0.075, 0.075, -0.2},
@@ -19,10 +18,20 @@ int sim_acoustics_init(sim_acoustics *a, const auv_config *cfg, const auv_pool *
         memcpy(a->position, square, sizeof square);
         n = 4;
     }
-    if (n < 2 && auv_config_reader_ok(&s))
-        auv_config_reader_fail(&s, "acoustics.hydrophones", "has %zu hydrophones, expected 2 to %d", n,
+    if (n < 2 && auv_config_reader_ok(s))
+        auv_config_reader_fail(s, "acoustics.hydrophones", "has %zu hydrophones, expected 2 to %d", n,
                                ACOUSTICS_MAX_HYDROPHONES);
-    a->n = (int)n;
+    if (auv_config_has(cfg, "sim.hydrophones")) auv_config_read_vec3s(s, "sim.hydrophones", a->position, n, n);
+    return n;
+}
+
+int sim_acoustics_init(sim_acoustics *a, const auv_config *cfg, const auv_pool *pool, uint32_t seed, char *err,
+                       size_t errlen)
+{
+    memset(a, 0, sizeof *a);
+    auv_config_reader s;
+    auv_config_reader_init(&s, cfg);
+    a->n = (int)read_true_array(&s, cfg, a);
     a->speed_of_sound = auv_config_read_real_in(&s, "acoustics.speed_of_sound", pool->sound_speed, 1000, 2000);
     a->timing_noise = auv_config_read_real_in(&s, "sim.acoustics_noise", 1e-6, 0, 1e-2);
     a->dropout = auv_config_read_real_in(&s, "sim.acoustics_dropout", 0.02, 0, 1);

@@ -12,6 +12,19 @@
 
 #include "log/log.h"
 
+/* The pressure transducer's true scaling: the depth section's a and b, unless sim.depth_a or
+ * sim.depth_b give another, so that a run shows what a miscalibrated vehicle records
+ * (script/auv-calibrate depth must recover them, docs/calibration.md). */
+static void read_pressure_transducer(auv_config_reader *s, sim_dac *d)
+{
+    double a = auv_config_read_real(s, "depth.a", 0.4), b = auv_config_read_real(s, "depth.b", 5.0);
+    d->depth_a = auv_config_read_real(s, "sim.depth_a", a);
+    d->depth_b = auv_config_read_real(s, "sim.depth_b", b);
+    if (!(fabs(d->depth_b) > 1e-9))
+        auv_config_reader_fail(s, auv_config_has(s->cfg, "sim.depth_b") ? "sim.depth_b" : "depth.b",
+                               "0: no voltage gives a depth");
+}
+
 int sim_dac_init(sim_dac *d, const auv_config *cfg, uint32_t seed, int previous_port, char *err, size_t errlen)
 {
     memset(d, 0, sizeof *d);
@@ -23,9 +36,7 @@ int sim_dac_init(sim_dac *d, const auv_config *cfg, uint32_t seed, int previous_
     auv_config_reader_init(&s, cfg);
     d->port = (int)auv_config_read_real_in(&s, "sim.modbus_port", 0, 0, 65535);
     d->pressure_channel = (int)auv_config_read_real_in(&s, "depth.channel", 13, 0, m->n_inputs - 1);
-    d->depth_a = auv_config_read_real(&s, "depth.a", 0.4);
-    d->depth_b = auv_config_read_real(&s, "depth.b", 5.0);
-    if (!(fabs(d->depth_b) > 1e-9)) auv_config_reader_fail(&s, "depth.b", "0: no voltage gives a depth");
+    read_pressure_transducer(&s, d);
     d->pressure_noise = auv_config_read_real_in(&s, "sim.pressure_noise", 0.001, 0, 1);
     d->supply_voltage = auv_config_read_real_in(&s, "sim.supply_voltage", auv_config_read_real(&s, "propulsion.supply_voltage", 33), 0, 600);
     d->supply_noise = auv_config_read_real_in(&s, "sim.supply_noise", 0.05, 0, 10);

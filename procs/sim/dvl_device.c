@@ -18,6 +18,17 @@ static int parse_coord(const char *s)
     return -1;
 }
 
+/* The instrument's true mounting: the dvl section's, unless sim.dvl_zero_heading or
+ * sim.dvl_angle_to_forward set another, so that a run shows what a miscalibrated vehicle
+ * records (script/auv-calibrate dvl must recover them, docs/calibration.md). */
+static void read_true_mount(auv_config_reader *s, sim_dvl *d)
+{
+    double zero_heading = auv_config_read_real(s, "dvl.zero_heading", 0);
+    double angle_to_forward = auv_config_read_real(s, "dvl.angle_to_forward", 0);
+    d->zero_heading = auv_config_read_real(s, "sim.dvl_zero_heading", zero_heading);
+    d->angle_to_forward = auv_config_read_real(s, "sim.dvl_angle_to_forward", angle_to_forward);
+}
+
 int sim_dvl_init(sim_dvl *d, const auv_config *cfg, uint32_t seed, char *err, size_t errlen)
 {
     memset(d, 0, sizeof *d);
@@ -31,8 +42,7 @@ int sim_dvl_init(sim_dvl *d, const auv_config *cfg, uint32_t seed, char *err, si
     d->beam_angle_deg = (int)auv_config_read_real(&s, "sim.dvl_beam_angle", 20);
     if (d->beam_angle_deg != 15 && d->beam_angle_deg != 20 && d->beam_angle_deg != 30)
         auv_config_reader_fail(&s, "sim.dvl_beam_angle", "%d, expected 15, 20 or 30 degrees", d->beam_angle_deg);
-    d->zero_heading = auv_config_read_real(&s, "dvl.zero_heading", 0);
-    d->angle_to_forward = auv_config_read_real(&s, "dvl.angle_to_forward", 0);
+    read_true_mount(&s, d);
     const double zero[3] = {0, 0, 0};
     auv_config_read_vec3(&s, "dvl.offset_from_center", zero, d->offset);
     d->velocity_noise = auv_config_read_real_in(&s, "sim.dvl_velocity_noise", 0.003, 0, 1);

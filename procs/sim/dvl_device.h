@@ -24,7 +24,7 @@ typedef struct {
     uint32_t ensemble;
     int coord;                 /* PD0_COORD_ */
     int beam_angle_deg;
-    /* mounting, from the dvl section */
+    /* the true mounting: the dvl section's, or sim.dvl_zero_heading, sim.dvl_angle_to_forward */
     double zero_heading, angle_to_forward, offset[3];
     /* imperfections */
     double velocity_noise;     /* m/s, each velocity component */
