@@ -190,3 +190,42 @@ def message_fields(msg, prefix=''):
         else:
             out[key] = v
     return out
+
+
+def read_channels(path, types, who):
+    """{channel: [decoded message, ...]} for the channels of types ({channel: class}) in an
+    LCM log; an event of another type (fingerprint) or that does not decode is counted by
+    channel and fingerprint and reported on stderr as `who: ...`, never fatal. Returns the
+    messages and the number left out."""
+    import lcm
+    out = {ch: [] for ch in types}
+    known = message_types()
+    bad = {}
+    for ev in lcm.EventLog(str(path), 'r'):
+        t = types.get(ev.channel)
+        if t is None:
+            continue
+        fp = bytes(ev.data[:8])
+        try:
+            if fp != t._get_packed_fingerprint():
+                raise ValueError
+            out[ev.channel].append(t.decode(ev.data))
+        except Exception:
+            other = known.get(fp)
+            key = (ev.channel, fp.hex(), other.__name__ if other else 'unknown to this build')
+            bad[key] = bad.get(key, 0) + 1
+    for (ch, fp, what), n in sorted(bad.items()):
+        print('%s: %s: %d message(s) of type %s (fingerprint %s), not %s: left out' % (
+            who, ch, n, what, fp, types[ch].__name__), file=sys.stderr)
+    return out, sum(bad.values())
+
+
+def first_utime(path):
+    """The utime of a log's first message of this project (every type starts with its int64
+    utime after the 8-byte fingerprint): the run's start in mission time; None when none."""
+    import lcm
+    known = message_types()
+    for ev in lcm.EventLog(str(path), 'r'):
+        if len(ev.data) >= 16 and bytes(ev.data[:8]) in known:
+            return int.from_bytes(ev.data[8:16], 'big', signed=True)
+    return None
