@@ -206,11 +206,18 @@ bench-lcm:
 
 # The simulated mission, end to end (script/auv-run is the supervisor).
 # Four times real time by default: the whole mission in about a minute and a half.
+# CONFIG=config/vehicle.conf runs on the vehicle (docs/vehicle.md): a configuration without
+# the simulator runs in real time unless WARP is given (which auv-run then refuses).
 WARP ?= 4
 MISSION ?= script/missions/demo.auv
+RUN_CONFIG = $(or $(CONFIG),config/sim.conf)
 run:
 	@$(MAKE) --no-print-directory build-all
-	$(PYTHON) script/auv-run --config $(or $(CONFIG),config/sim.conf) --mission $(MISSION) --warp $(WARP)
+	@warp='$(WARP)'; \
+	if [ '$(origin WARP)' != 'command line' ] && \
+	   ! $(BUILD)/bin/auv-config '$(RUN_CONFIG)' --get devices.sim 2>/dev/null | grep -q '"on"'; then warp=1; fi; \
+	echo "$(PYTHON) script/auv-run --config $(RUN_CONFIG) --mission $(MISSION) --warp $$warp"; \
+	$(PYTHON) script/auv-run --config '$(RUN_CONFIG)' --mission '$(MISSION)' --warp $$warp
 
 # Plays a recorded run into one fresh process alone (PROC=, default behavior): identical,
 # or the first difference (script/auv-replay, docs/running.md).
