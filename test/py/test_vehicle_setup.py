@@ -1,6 +1,10 @@
 """The vehicle's set-up files (docs/vehicle.md): the udev rules give exactly the device names
 config/vehicle.conf uses, and are well formed; the systemd unit passes systemd-analyze verify
-and starts the supervisor with the vehicle's configuration."""
+and starts the supervisor with the vehicle's configuration.
+
+The rules are read by a grammar of udev(7)'s keys and operators here: Debian 12's udevadm
+(systemd 252) has no `udevadm verify` (systemd 253), and `udevadm test` needs the device itself
+in sysfs."""
 import os
 import pathlib
 import re
