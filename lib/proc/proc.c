@@ -55,6 +55,8 @@ typedef struct {
 struct auv_proc {
     char name[64];
     lcm_t *lcm;
+    char lcm_url[1200];   /* as given (before the receive buffer is added): the frames' URL follows it */
+    lcm_t *frames_lcm;    /* the camera frames' group (auv_proc_frames_lcm), NULL until asked for */
     auv_config *config;
     auv_config_reader reader; /* the getters below: every mistyped key logged */
     char **args;
@@ -85,12 +87,22 @@ struct auv_proc {
     int n_devices;
 };
 
+/* A udpm URL with the process's receive buffer: a burst of messages (on the frames'
+ * group, camera frames; on the bus, the state and the sensors at warp) must not crowd out
+ * the ones the process is waiting for. Linux caps it at net.core.rmem_max (make deps). */
+static const char *with_recv_buf(const char *url, char *buf, size_t n)
+{
+    if (strncmp(url, "udpm://", 7) != 0 || strstr(url, "recv_buf_size=")) return url;
+    snprintf(buf, n, "%s%crecv_buf_size=%d", url, strchr(url, '?') ? '&' : '?', PROC_RECV_BUF);
+    return buf;
+}
+
 static auv_proc *g_procs[MAX_PROCS]; /* the processes of this program, to find one by its lcm_t */
 
 static auv_proc *proc_of(const lcm_t *lcm)
 {
     for (int i = 0; i < MAX_PROCS; i++)
-        if (g_procs[i] && g_procs[i]->lcm == lcm) return g_procs[i];
+        if (g_procs[i] && (g_procs[i]->lcm == lcm || g_procs[i]->frames_lcm == lcm)) return g_procs[i];
     return NULL;
 }
 
@@ -575,15 +587,9 @@ auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *
 
     if (!lcm_url || !*lcm_url) lcm_url = getenv("LCM_DEFAULT_URL");
     if (!lcm_url || !*lcm_url) lcm_url = "udpm://239.255.76.67:7667?ttl=0";
-    /* Every process on a multicast bus receives every channel, camera frames included:
-     * a receive buffer of a few MB keeps a burst of frames from crowding out the small
-     * messages the process is waiting for. Linux caps it at net.core.rmem_max (make deps). */
-    char url_buf[1200];
-    if (!strncmp(lcm_url, "udpm://", 7) && !strstr(lcm_url, "recv_buf_size=")) {
-        snprintf(url_buf, sizeof url_buf, "%s%crecv_buf_size=%d", lcm_url, strchr(lcm_url, '?') ? '&' : '?',
-                 PROC_RECV_BUF);
-        lcm_url = url_buf;
-    }
+    snprintf(p->lcm_url, sizeof p->lcm_url, "%s", lcm_url);
+    char url_buf[1300];
+    lcm_url = with_recv_buf(lcm_url, url_buf, sizeof url_buf);
     p->lcm = lcm_create(lcm_url);
     if (!p->lcm) {
         auv_error(lcm_url, "cannot start LCM (is there a multicast route? make deps adds one)");
@@ -637,6 +643,7 @@ void auv_proc_free(auv_proc *p)
     if (p->input) lcm_eventlog_destroy(p->input);
     for (int i = 0; i < p->n_devices; i++)
         for (int j = 0; j < p->devices[i].n_reads; j++) free(p->devices[i].reads[j]);
+    if (p->frames_lcm) lcm_destroy(p->frames_lcm);
     if (p->lcm) {
         auv_log_set_lcm(NULL);
         lcm_destroy(p->lcm);
@@ -648,6 +655,58 @@ void auv_proc_free(auv_proc *p)
 }
 
 lcm_t *auv_proc_lcm(auv_proc *p) { return p->lcm; }
+
+int auv_proc_frames_url(const char *url, char *out, size_t n)
+{
+    const char *env = getenv("AUV_FRAMES_URL");
+    if (env && *env) {
+        snprintf(out, n, "%s", env);
+        return strcmp(env, url) != 0;
+    }
+    if (strncmp(url, "udpm://", 7) != 0) return 0; /* a log file, memq: one provider carries all */
+    /* udpm://GROUP:PORT?OPTIONS -> udpm://GROUP:PORT+1?OPTIONS (LCM's defaults where left out) */
+    const char *host = url + 7, *query = strchr(host, '?');
+    size_t host_len = query ? (size_t)(query - host) : strlen(host);
+    const char *colon = memchr(host, ':', host_len);
+    size_t group_len = colon ? (size_t)(colon - host) : host_len;
+    long port = colon ? strtol(colon + 1, NULL, 10) : 7667;
+    if (port <= 0 || port >= 65535) port = 7667;
+    snprintf(out, n, "udpm://%.*s:%ld%s", (int)group_len, group_len ? host : "239.255.76.67", port + 1,
+             query ? query : "");
+    return 1;
+}
+
+/* The frames' group is read like the main one: one dispatch, at its instant. */
+static void on_frames_readable(auv_proc *p, int fd, short revents, void *user)
+{
+    (void)fd;
+    (void)revents;
+    (void)user;
+    p->handle_gen++;
+    lcm_handle(p->frames_lcm);
+}
+
+lcm_t *auv_proc_frames_lcm(auv_proc *p)
+{
+    if (p->frames_lcm) return p->frames_lcm;
+    char url[1200];
+    /* A replay or a log read carries every channel on its one input. */
+    if (p->log_input || !auv_proc_frames_url(p->lcm_url, url, sizeof url)) return p->lcm;
+    char with_buf[1300];
+    p->frames_lcm = lcm_create(with_recv_buf(url, with_buf, sizeof with_buf));
+    if (!p->frames_lcm) {
+        auv_error(url, "cannot join the frames' LCM group; frames go on the main one");
+        return p->lcm;
+    }
+    if (auv_proc_watch_fd(p, lcm_get_fileno(p->frames_lcm), POLLIN, on_frames_readable, NULL) != 0) {
+        auv_error(url, "no watch left for the frames' LCM group; frames go on the main one");
+        lcm_destroy(p->frames_lcm);
+        p->frames_lcm = NULL;
+        return p->lcm;
+    }
+    auv_info("frames on %s", url);
+    return p->frames_lcm;
+}
 const char *auv_proc_name(const auv_proc *p) { return p->name; }
 const char *auv_proc_replay_out(const auv_proc *p) { return p->replay_out; }
 const auv_config *auv_proc_config(const auv_proc *p) { return p->config; }

@@ -58,6 +58,16 @@ auv_proc *auv_proc_start(int argc, char **argv, const auv_proc_spec *spec, int *
 void auv_proc_free(auv_proc *p);
 
 lcm_t *auv_proc_lcm(auv_proc *p);
+/* Camera frames (SIM_FRAME_*, FRAME_*) travel on an LCM group of their own, so that a
+ * process that does not subscribe to them never receives them (docs/running.md, The
+ * frames' group). Publish and subscribe frames on this lcm_t: it is joined on first use
+ * and read by the loop like the main one; in a replay, on a log, or when the frames'
+ * URL is the main one, it is auv_proc_lcm(p). */
+lcm_t *auv_proc_frames_lcm(auv_proc *p);
+/* The frames' URL for a main URL: $AUV_FRAMES_URL if set (the supervisor sets it from
+ * lcm.frames_url), else for udpm the same group on the next port. Writes it to out and
+ * returns 1 if frames go elsewhere than url, 0 if on url itself. */
+int auv_proc_frames_url(const char *url, char *out, size_t n);
 const char *auv_proc_name(const auv_proc *p);
 /* The evaluated configuration (an empty one when no --config was given). */
 const auv_config *auv_proc_config(const auv_proc *p);

@@ -76,7 +76,7 @@ void release(Camera *cam)
     stop_timers(cam);
     if (cam->streaming) close_source(cam);
     if (cam->sim_sub) {
-        auv_frame_event_t_unsubscribe(auv_proc_lcm(cam->proc), cam->sim_sub);
+        auv_frame_event_t_unsubscribe(auv_proc_frames_lcm(cam->proc), cam->sim_sub);
         cam->sim_sub = nullptr;
     }
 }
@@ -211,7 +211,7 @@ void publish(Camera *cam, cv::Mat frame, std::vector<uint8_t> &camera_jpeg)
     ev.n_detections = int32_t(dets.size());
     ev.detections = dets.data();
     ev.vision_ms = vision_ms;
-    auv_frame_event_t_publish(auv_proc_lcm(cam->proc), cam->frame_channel.c_str(), &ev);
+    auv_frame_event_t_publish(auv_proc_frames_lcm(cam->proc), cam->frame_channel.c_str(), &ev);
     if (cam->save || cam->save_all) save_frame(cam, jpeg, n);
     free(jpeg);
     cam->sequence++;
@@ -288,7 +288,7 @@ void start(Camera *cam, const auv_camera_cmd_t *cmd)
                   cmd->mode == AUV_CAMERA_CMD_T_MODE_GREY ? "grey" : "colour", cmd->rate);
     if (cam->from_sim) {
         cam->last_sim_utime = 0;
-        cam->sim_sub = auv_frame_event_t_subscribe(auv_proc_lcm(cam->proc), cam->sim_channel.c_str(),
+        cam->sim_sub = auv_frame_event_t_subscribe(auv_proc_frames_lcm(cam->proc), cam->sim_channel.c_str(),
                                                    on_sim_frame, cam);
         auv_proc_set_state(cam->proc, AUV_HEARTBEAT_T_STATE_OK, "streaming");
         return;

@@ -1,14 +1,18 @@
-/* auv-logwriter: carries lcm-logger's output from a FIFO to the run's LCM log, so
- * that a full disk stops neither the logger nor the log.
+/* auv-logwriter: carries lcm-logger's output from FIFOs to the run's LCM log, so
+ * that a full disk stops neither the logger nor the log, and the run's two LCM groups
+ * (the main one and the camera frames', docs/running.md) make one log.
  *
- *   auv-logwriter --fifo RUN/.mission.lcmlog.fifo --out RUN/mission.lcmlog
+ *   auv-logwriter --fifo RUN/.mission.lcmlog.fifo [--fifo RUN/.frames.lcmlog.fifo] --out RUN/mission.lcmlog
  *
  * lcm-logger exits when a write fails (a full disk), and what it received meanwhile
- * is lost. Here it writes into a FIFO instead; this process appends what comes out
- * of the FIFO to the log file, and when the file will not take it (ENOSPC, EIO), it
- * keeps the bytes in memory (up to --max-mb) and writes them, in order, once the
- * file takes them again. The failure and the recovery are each reported once. The
- * bytes are passed on unchanged and in order, so the log stays a valid LCM log. */
+ * is lost. Here each logger writes into a FIFO instead; this process appends what comes
+ * out of the FIFOs to the log file, whole events at a time in the order of the loggers'
+ * receive times (merge(): each FIFO's own order kept, the events renumbered as written),
+ * and when the file will not take it (ENOSPC, EIO), it keeps the events in memory (up
+ * to --max-mb) and writes them, in order, once the file takes them again. The failure
+ * and the recovery are each reported once. Channels and payloads pass unchanged, so the
+ * log stays a valid LCM log. */
+#include "clock/clock.h"
 #include "log/log.h"
 #include "proc/proc.h"
 
@@ -23,14 +27,35 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#define MAX_FIFOS 4
+#define EVENT_HEADER 28 /* sync word, event number, timestamp, channel and data lengths */
+#define EVENT_SYNC 0xEDA1DA01u
+#define MAX_EVENT (64u << 20)
+
+struct writer;
+
+/* One logger's FIFO, and the part of an event read from it so far. */
 typedef struct {
+    struct writer *w;
+    const char *path;
+    int in_fd, keep_open_fd;
+    char *part;
+    size_t part_len, part_cap;
+    size_t head; /* where the events not yet queued begin */
+    bool lost_sync; /* reported once */
+} fifo_in;
+
+typedef struct writer {
     auv_proc *p;
-    const char *fifo, *out;
+    const char *out;
+    fifo_in fifos[MAX_FIFOS];
+    int n_fifos;
     double max_mb;
-    int in_fd, keep_open_fd, out_fd;
-    char *pending; /* bytes read but not yet in the file */
+    int out_fd;
+    char *pending; /* whole events not yet in the file */
     size_t len, cap, max;
     bool failing;
+    int64_t next_event;
     int64_t *bytes_written, *bytes_dropped, *write_failures;
 } writer;
 
@@ -42,7 +67,13 @@ static int on_option(void *user, const char *opt, const char *arg)
         fprintf(stderr, "auv-logwriter: %s needs a value\n", opt);
         return -1;
     }
-    if (!strcmp(opt, "--fifo")) w->fifo = arg;
+    if (!strcmp(opt, "--fifo")) {
+        if (w->n_fifos == MAX_FIFOS) {
+            fprintf(stderr, "auv-logwriter: at most %d --fifo\n", MAX_FIFOS);
+            return -1;
+        }
+        w->fifos[w->n_fifos++] = (fifo_in){.w = w, .path = arg, .in_fd = -1, .keep_open_fd = -1};
+    }
     else if (!strcmp(opt, "--out")) w->out = arg;
     else w->max_mb = strtod(arg, NULL);
     return 2;
@@ -77,7 +108,29 @@ static void flush_pending(writer *w)
     }
 }
 
-/* Takes in n bytes read from the FIFO. */
+static uint32_t be32(const char *b)
+{
+    const unsigned char *u = (const unsigned char *)b;
+    return (uint32_t)u[0] << 24 | (uint32_t)u[1] << 16 | (uint32_t)u[2] << 8 | u[3];
+}
+
+/* Appends n bytes to a buffer that grows by doubling (from first). 0, or -1 out of memory. */
+static int append(char **data, size_t *len, size_t *cap, const char *buf, size_t n, size_t first)
+{
+    if (*len + n > *cap) {
+        size_t c = *cap ? *cap : first;
+        while (c < *len + n) c *= 2;
+        char *b = realloc(*data, c);
+        if (!b) return -1;
+        *data = b;
+        *cap = c;
+    }
+    memcpy(*data + *len, buf, n);
+    *len += n;
+    return 0;
+}
+
+/* Queues one whole event (n bytes) for the file. */
 static void take(writer *w, const char *buf, size_t n)
 {
     if (w->len + n > w->max) {
@@ -87,19 +140,73 @@ static void take(writer *w, const char *buf, size_t n)
         *w->bytes_dropped += (int64_t)n;
         return;
     }
-    if (w->len + n > w->cap) {
-        size_t cap = w->cap ? w->cap : 1 << 20;
-        while (cap < w->len + n) cap *= 2;
-        char *b = realloc(w->pending, cap);
-        if (!b) {
-            *w->bytes_dropped += (int64_t)n;
-            return;
-        }
-        w->pending = b;
-        w->cap = cap;
+    size_t at = w->len;
+    if (append(&w->pending, &w->len, &w->cap, buf, n, 1 << 20)) {
+        *w->bytes_dropped += (int64_t)n;
+        return;
     }
-    memcpy(w->pending + w->len, buf, n);
-    w->len += n;
+    /* the event's number: its place in this log (each logger numbers its own from 0) */
+    for (int i = 0; i < 8; i++) w->pending[at + 4 + (size_t)i] = (char)(w->next_event >> (56 - 8 * i));
+    w->next_event++;
+}
+
+static int64_t be64(const char *b)
+{
+    return (int64_t)((uint64_t)be32(b) << 32 | be32(b + 4));
+}
+
+/* The whole event at the head of what a FIFO gave (bytes that do not begin an event, never
+ * from lcm-logger, skipped to the next sync word, said once a FIFO): 1 with its timestamp
+ * and length, 0 if no whole event is there yet. */
+static int head_event(fifo_in *f, int64_t *timestamp, size_t *whole)
+{
+    while (f->part_len - f->head >= EVENT_HEADER) {
+        const char *e = f->part + f->head;
+        uint32_t channel_len = be32(e + 20), data_len = be32(e + 24);
+        if (be32(e) != EVENT_SYNC || channel_len > 256 || data_len > MAX_EVENT) {
+            if (!f->lost_sync) auv_error(f->path, "bytes that are not an LCM event; skipped to the next one");
+            f->lost_sync = true;
+            f->head++;
+            continue;
+        }
+        *whole = EVENT_HEADER + channel_len + data_len;
+        *timestamp = be64(e + 12);
+        return f->part_len - f->head >= *whole;
+    }
+    return 0;
+}
+
+/* Queues the FIFOs' whole events for the file in the order of their timestamps (the
+ * loggers' receive times): the earliest head goes once every FIFO has one to compare
+ * with, or once it is HOLD_US old (the other logger is quiet, or flushes later). all:
+ * everything there is (the end). A run's log reads as one logger's would. */
+#define HOLD_US 1000000
+static void merge(writer *w, bool all)
+{
+    int64_t now = auv_clock_wall_us();
+    for (;;) {
+        fifo_in *best = NULL;
+        int64_t best_t = 0, t;
+        size_t best_n = 0, n;
+        bool waiting = false; /* a FIFO with no whole event may still bring an earlier one */
+        for (int i = 0; i < w->n_fifos; i++) {
+            fifo_in *f = &w->fifos[i];
+            if (!head_event(f, &t, &n)) {
+                waiting = true;
+            } else if (!best || t < best_t) {
+                best = f, best_t = t, best_n = n;
+            }
+        }
+        if (!best || (waiting && !all && best_t > now - HOLD_US)) break;
+        take(w, best->part + best->head, best_n);
+        best->head += best_n;
+    }
+    for (int i = 0; i < w->n_fifos; i++) {
+        fifo_in *f = &w->fifos[i];
+        memmove(f->part, f->part + f->head, f->part_len - f->head);
+        f->part_len -= f->head;
+        f->head = 0;
+    }
 }
 
 /* Reads everything the FIFO holds now, writing as it goes (so that memory holds
@@ -108,32 +215,64 @@ static void on_fifo(auv_proc *p, int fd, short revents, void *user)
 {
     (void)p;
     (void)revents;
-    writer *w = user;
+    fifo_in *f = user;
+    writer *w = f->w;
     char buf[65536];
     ssize_t n;
     while ((n = read(fd, buf, sizeof buf)) > 0) {
-        take(w, buf, (size_t)n);
+        if (append(&f->part, &f->part_len, &f->part_cap, buf, (size_t)n, 1 << 16)) *w->bytes_dropped += n;
+        merge(w, false);
         if (!w->failing) flush_pending(w);
     }
     flush_pending(w);
 }
 
-/* While the file refuses, try again twice a second even if nothing new comes. */
-static void on_retry(auv_proc *p, void *user)
+/* Ten times a second: the events held for the merge that are old enough, and, while the
+ * file refuses, another try even if nothing new comes. */
+static void on_timer(auv_proc *p, void *user)
 {
     (void)p;
     writer *w = user;
+    merge(w, false);
     if (w->len) flush_pending(w);
+}
+
+/* Makes and opens one FIFO, as large as the system allows. 0, or -1 after saying why. */
+static int open_fifo(fifo_in *f)
+{
+    if (mkfifo(f->path, 0600) && errno != EEXIST) {
+        auv_error(f->path, "cannot make the FIFO: %s", strerror(errno));
+        return -1;
+    }
+    /* Our own write end keeps the FIFO from reporting end-of-file between loggers. */
+    f->in_fd = open(f->path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    f->keep_open_fd = open(f->path, O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+    if (f->in_fd < 0 || f->keep_open_fd < 0) {
+        auv_error(f->path, "cannot open: %s", strerror(errno));
+        return -1;
+    }
+    /* lcm-logger blocks on a full FIFO, and messages it cannot take meanwhile are
+     * lost: the pipe gets the largest buffer the system allows (1 MB by default,
+     * some twenty camera frames) rather than 64 kB. */
+    int pipe_max = 1 << 20;
+    FILE *mf = fopen("/proc/sys/fs/pipe-max-size", "r");
+    if (mf) {
+        if (fscanf(mf, "%d", &pipe_max) != 1) pipe_max = 1 << 20;
+        fclose(mf);
+    }
+    if (fcntl(f->in_fd, F_SETPIPE_SZ, pipe_max) < 0)
+        auv_warn(f->path, "cannot enlarge the FIFO to %d bytes: %s", pipe_max, strerror(errno));
+    return 0;
 }
 
 int main(int argc, char **argv)
 {
-    writer w = {.max_mb = 512, .in_fd = -1, .keep_open_fd = -1, .out_fd = -1};
+    writer w = {.max_mb = 512, .out_fd = -1};
     auv_proc_spec spec = {
         .no_journal = true,
         .name = "logwriter",
-        .summary = "carries lcm-logger's output from a FIFO to the run's LCM log, through a full disk",
-        .options_help = "  --fifo PATH            the FIFO lcm-logger writes (made if missing)\n"
+        .summary = "carries lcm-logger's output from FIFOs to the run's LCM log, through a full disk",
+        .options_help = "  --fifo PATH            a FIFO an lcm-logger writes (made if missing; up to 4, merged)\n"
                         "  --out FILE             the LCM log, appended to\n"
                         "  --max-mb N             memory for what the disk will not take yet (default 512)\n",
         .option = on_option,
@@ -142,7 +281,7 @@ int main(int argc, char **argv)
     int status;
     auv_proc *p = auv_proc_start(argc, argv, &spec, &status);
     if (!p) return status;
-    if (!w.fifo || !w.out) {
+    if (!w.n_fifos || !w.out) {
         auv_error("logwriter", "--fifo and --out are required");
         auv_proc_free(p);
         return 64;
@@ -152,40 +291,30 @@ int main(int argc, char **argv)
     w.bytes_written = auv_proc_counter(p, "bytes_written");
     w.bytes_dropped = auv_proc_counter(p, "bytes_dropped");
     w.write_failures = auv_proc_counter(p, "write_failures");
-    if (mkfifo(w.fifo, 0600) && errno != EEXIST) {
-        auv_error(w.fifo, "cannot make the FIFO: %s", strerror(errno));
-        auv_proc_free(p);
-        return 73;
-    }
-    /* Our own write end keeps the FIFO from reporting end-of-file between loggers. */
-    w.in_fd = open(w.fifo, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-    w.keep_open_fd = open(w.fifo, O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+    status = 0;
+    for (int i = 0; i < w.n_fifos && !status; i++) status = open_fifo(&w.fifos[i]) ? 73 : 0;
     w.out_fd = open(w.out, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (w.in_fd < 0 || w.keep_open_fd < 0 || w.out_fd < 0) {
-        auv_error(w.out_fd < 0 ? w.out : w.fifo, "cannot open: %s", strerror(errno));
-        auv_proc_free(p);
-        return 73;
+    if (w.out_fd < 0) auv_error(w.out, "cannot open: %s", strerror(errno));
+    if (!status && w.out_fd >= 0) {
+        for (int i = 0; i < w.n_fifos; i++) auv_proc_watch_fd(p, w.fifos[i].in_fd, POLLIN, on_fifo, &w.fifos[i]);
+        auv_proc_add_timer(p, 100000, on_timer, &w);
+        status = auv_proc_run(p);
+        /* What the FIFOs still hold, and what is pending, before going. */
+        for (int i = 0; i < w.n_fifos; i++) on_fifo(p, w.fifos[i].in_fd, POLLIN, &w.fifos[i]);
+        merge(&w, true);
+        flush_pending(&w);
+        if (w.len) auv_error(w.out, "%zu bytes of the log could not be written before exit", w.len);
+    } else {
+        status = 73;
     }
-    /* lcm-logger blocks on a full FIFO, and messages it cannot take meanwhile are
-     * lost: the pipe gets the largest buffer the system allows (1 MB by default,
-     * some twenty camera frames) rather than 64 kB. */
-    int pipe_max = 1 << 20;
-    FILE *f = fopen("/proc/sys/fs/pipe-max-size", "r");
-    if (f) {
-        if (fscanf(f, "%d", &pipe_max) != 1) pipe_max = 1 << 20;
-        fclose(f);
+    for (int i = 0; i < w.n_fifos; i++) {
+        fifo_in *f = &w.fifos[i];
+        if (f->part_len) auv_error(f->path, "%zu bytes of an unfinished event at exit", f->part_len);
+        if (f->in_fd >= 0) close(f->in_fd);
+        if (f->keep_open_fd >= 0) close(f->keep_open_fd);
+        free(f->part);
     }
-    if (fcntl(w.in_fd, F_SETPIPE_SZ, pipe_max) < 0)
-        auv_warn(w.fifo, "cannot enlarge the FIFO to %d bytes: %s", pipe_max, strerror(errno));
-    auv_proc_watch_fd(p, w.in_fd, POLLIN, on_fifo, &w);
-    auv_proc_add_timer(p, 500000, on_retry, &w);
-    status = auv_proc_run(p);
-    /* What the FIFO still holds, and what is pending, before going. */
-    on_fifo(p, w.in_fd, POLLIN, &w);
-    if (w.len) auv_error(w.out, "%zu bytes of the log could not be written before exit", w.len);
-    close(w.in_fd);
-    close(w.keep_open_fd);
-    close(w.out_fd);
+    if (w.out_fd >= 0) close(w.out_fd);
     free(w.pending);
     auv_proc_free(p);
     return status;

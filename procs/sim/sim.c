@@ -74,7 +74,7 @@ int sim_setup(sim_ctx *s, auv_proc *p)
         auv_error("sim", "%s", err);
         return -1;
     }
-    s->cameras = sim_cameras_new(&s->world.pool, cfg, s->seed, auv_proc_lcm(p), err, sizeof err);
+    s->cameras = sim_cameras_new(&s->world.pool, cfg, s->seed, auv_proc_frames_lcm(p), err, sizeof err);
     if (!s->cameras) {
         auv_error("config", "%s", err);
         return -1;

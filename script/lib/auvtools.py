@@ -23,6 +23,39 @@ def bin_path(name):
     return str(build_dir() / 'bin' / ('auv-' + name))
 
 
+DEFAULT_LCM_URL = 'udpm://239.255.76.67:7667?ttl=0'
+
+
+def frames_url(url, env=None):
+    """The camera frames' LCM group for the bus url (docs/running.md, The frames' group), as
+    lib/proc's auv_proc_frames_url says it: $AUV_FRAMES_URL if set, else for udpm the same
+    multicast group on the next port (a port of its own: Linux hands a socket every group
+    joined on its port, so another group on the same port would not keep frames away), else
+    url itself (a log file carries every channel)."""
+    env = os.environ if env is None else env
+    if env.get('AUV_FRAMES_URL'):
+        return env['AUV_FRAMES_URL']
+    m = re.match(r'udpm://([^:?]*)(?::(\d+))?(\?.*)?$', url)
+    if not m:
+        return url
+    port = int(m.group(2) or 7667)
+    port = port if 0 < port < 65535 else 7667
+    return 'udpm://%s:%d%s' % (m.group(1) or '239.255.76.67', port + 1, m.group(3) or '')
+
+
+def bus_urls(cli_url, cfg, env=None):
+    """(the bus, the frames' group) for a program given --lcm-url cli_url (or None) and the
+    evaluated configuration cfg: the bus is cli_url, $LCM_DEFAULT_URL, lcm.url or LCM's
+    default; the frames' group is $AUV_FRAMES_URL, lcm.frames_url when the bus is the
+    configured one, else the bus's own (frames_url): a bus given on the command line or in
+    the environment takes its frames along."""
+    env = os.environ if env is None else env
+    url = cli_url or env.get('LCM_DEFAULT_URL') or cfg.get('lcm.url') or DEFAULT_LCM_URL
+    configured_bus = not cli_url and not env.get('LCM_DEFAULT_URL')
+    frames = env.get('AUV_FRAMES_URL') or (configured_bus and cfg.get('lcm.frames_url')) or frames_url(url, env)
+    return url, frames
+
+
 def logger_env(env):
     """The environment to start lcm-logger in: with auv-logger-queue.so preloaded
     (procs/logwriter/logger_queue), which deepens its subscription's queue beyond

@@ -366,24 +366,28 @@ def send_snapshot(client, feed):
 # ---------------------------------------------------------------- live
 
 class Hub:
-    """The live bus: one LCM, one Feed, every client."""
+    """The live bus: its LCM and the camera frames' group (auvtools.frames_url), one Feed,
+    every client."""
 
-    def __init__(self, url, frame_rate, signer):
+    def __init__(self, url, frame_rate, signer, frames_url=None):
         self.lc = lcm.LCM(url)
+        frames_url = frames_url or auvtools.frames_url(url)
+        self.frames_lc = lcm.LCM(frames_url) if frames_url != url else self.lc
         self.feed = Feed(frame_rate)
         self.clients = set()
         self.signer = signer
         self.handled = 0
         self.counts = {}
         for ch in CHANNELS:
-            self.lc.subscribe(ch, self.on_message).set_queue_capacity(1000)
+            (self.frames_lc if ch in FRAME_CHANNELS else self.lc).subscribe(ch, self.on_message).set_queue_capacity(1000)
 
     def attach(self, loop):
-        loop.add_reader(self.lc.fileno(), self.readable)
+        for lc in [self.lc] if self.frames_lc is self.lc else [self.lc, self.frames_lc]:
+            loop.add_reader(lc.fileno(), lambda lc=lc: self.readable(lc))
 
-    def readable(self):
+    def readable(self, lc):
         for _ in range(200):
-            if self.lc.handle_timeout(0) <= 0:
+            if lc.handle_timeout(0) <= 0:
                 break
 
     def on_message(self, channel, data):
@@ -568,12 +572,12 @@ def pool_of(cfg):
 
 
 class Server:
-    def __init__(self, cfg, url=None, log=None, frame_rate=5.0, signer=None, mode_name=''):
+    def __init__(self, cfg, url=None, log=None, frame_rate=5.0, signer=None, mode_name='', frames_url=None):
         self.cfg = cfg
         self.frame_rate = frame_rate
         self.signer = signer
         self.log_index = LogIndex(log) if log else None
-        self.hub = None if log else Hub(url, frame_rate, signer)
+        self.hub = None if log else Hub(url, frame_rate, signer, frames_url)
         self.clients = set()
         self.mode_name = mode_name
         self.bad_inputs = 0

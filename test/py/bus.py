@@ -1,19 +1,30 @@
 """An LCM bus for tests: collects every message of the channels it is told about, each with the
-monotonic time it arrived, in a thread of its own (lcm handles only there)."""
+monotonic time it arrived, in a thread of its own (lcm handles only there). Camera frames
+(FRAME_*, SIM_FRAME_*) are heard and published on the frames' group, as the processes do
+(docs/running.md, The frames' group)."""
+import select
 import threading
 import time
 
 import lcm
+
+import auvtools
+
+
+def is_frame_channel(channel):
+    return channel.startswith(('FRAME_', 'SIM_FRAME_'))
 
 
 class Bus:
     def __init__(self, url, channels):
         """channels: {name: lcm type}."""
         self.lc = lcm.LCM(url)
+        frames_url = auvtools.frames_url(url)
+        self.frames_lc = lcm.LCM(frames_url) if frames_url != url else self.lc
         self._types = dict(channels)
         self._msgs = {name: [] for name in channels}
         self._lock = threading.Lock()
-        self._subs = [self.lc.subscribe(name, self._on) for name in channels]
+        self._subs = [(self._lc_of(name), self._lc_of(name).subscribe(name, self._on)) for name in channels]
         self._stop = False
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
@@ -24,12 +35,19 @@ class Bus:
         with self._lock:
             self._msgs[channel].append((t, m))
 
+    def _lc_of(self, channel):
+        return self.frames_lc if is_frame_channel(channel) else self.lc
+
     def _run(self):
+        lcs = [self.lc] if self.frames_lc is self.lc else [self.lc, self.frames_lc]
         while not self._stop:
-            self.lc.handle_timeout(20)
+            ready, _, _ = select.select([lc.fileno() for lc in lcs], [], [], 0.02)
+            for lc in lcs:
+                if lc.fileno() in ready:
+                    lc.handle_timeout(0)
 
     def publish(self, channel, msg):
-        self.lc.publish(channel, msg.encode())
+        self._lc_of(channel).publish(channel, msg.encode())
 
     def timed(self, channel):
         """[(arrival monotonic time, message), ...]"""
@@ -60,5 +78,5 @@ class Bus:
     def close(self):
         self._stop = True
         self._thread.join(1)
-        for s in self._subs:
-            self.lc.unsubscribe(s)
+        for lc, s in self._subs:
+            lc.unsubscribe(s)

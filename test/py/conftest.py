@@ -22,10 +22,11 @@ for _path in (ROOT / 'script' / 'lib', BUILD / 'gen' / 'python'):
 
 # Ports below the kernel's ephemeral range (32768 up: a socket bound there by anyone, an
 # outgoing connection's say, takes the port from a test's multicast group), and apart from
-# other project defaults. The pid keeps parallel runs apart: a whole suite takes about 300
-# ports, each run gets a block of 300 of its own, so two suites at once (two users' on one
-# machine, whose LCM sockets cannot share a port) rarely meet.
-_ports = itertools.count(11000 + (os.getpid() % 70) * 300)
+# other project defaults. Every other port: a test's camera frames take the next one (their
+# group, auvtools.frames_url). The pid keeps parallel runs apart: a whole suite takes about
+# 300 buses, each run gets a block of 600 ports of its own, so two suites at once (two users'
+# on one machine, whose LCM sockets cannot share a port) rarely meet.
+_ports = itertools.count(11000 + (os.getpid() % 35) * 600, 2)
 
 
 @pytest.fixture

@@ -10,6 +10,8 @@ import time
 import lcm
 import pytest
 
+import auvtools
+
 import auv
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -192,7 +194,7 @@ main() { queueBehavior(new Looker()); }
 
 def test_frames_reach_the_behavior_that_started_the_camera(bin_path, proc_env, lcm_url, tmp_path, run_dir):
     lis = Listener(lcm_url, ['CAMERA_CMD'])
-    lc = lcm.LCM(lcm_url)
+    lc = lcm.LCM(auvtools.frames_url(lcm_url))  # the cameras' events travel on the frames' group
     jpeg = b'\xff\xd8\xff\xe0' + bytes(range(256)) * 4 + b'\xff\xd9'
 
     def feed(p):

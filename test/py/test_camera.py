@@ -345,3 +345,39 @@ def test_bad_files_in_a_folder_are_named_and_skipped(bin_path, run_dir, proc_env
     finally:
         assert stop_process(p) == 0
         bus.close()
+
+
+def test_frames_travel_on_their_own_group(bin_path, run_dir, proc_env, lcm_url, frames):
+    """The camera hears the simulator's frames and publishes its events on the frames'
+    group (the bus's next port): a process on the main group, subscribed to every
+    channel, hears the camera's heartbeat and never a frame."""
+    import lcm
+    import threading
+    import auvtools
+    folder, labels = frames
+    assert auvtools.frames_url(lcm_url) != lcm_url
+    heard, stop = {}, threading.Event()
+    main = lcm.LCM(lcm_url)
+    main.subscribe('.*', lambda ch, data: heard.__setitem__(ch, heard.get(ch, 0) + 1))
+    listener = threading.Thread(target=lambda: [main.handle_timeout(20) for _ in iter(stop.is_set, True)],
+                                daemon=True)
+    listener.start()
+    bus = Bus(lcm_url, {'FRAME_DOWN': frame_event_t, 'HEARTBEAT': heartbeat_t})
+    p = start_camera(bin_path, run_dir, proc_env, lcm_url, 'down', 'source = "sim";\n')
+    try:
+        awake(bus, 'down')
+        command(bus, 'down', camera_cmd_t.MODE_COLOR, 0)
+        time.sleep(0.2)
+        _, data = frame_with_a_bin(folder, labels)
+        for seq in range(5):
+            publish_sim_frame(bus, seq, data)
+            time.sleep(0.05)
+        assert bus.wait('FRAME_DOWN', lambda m: m.sequence == 4, timeout=5), 'the camera\'s events never came'
+        time.sleep(0.3)
+    finally:
+        assert stop_process(p) == 0
+        bus.close()
+        stop.set()
+        listener.join(1)
+    assert heard.get('HEARTBEAT', 0) > 0 and heard.get('CAMERA_CMD', 0) == 1, heard
+    assert not [ch for ch in heard if 'FRAME' in ch], 'frames on the main group: %s' % heard

@@ -3,7 +3,7 @@ recorded once under auv-run on the simulator, then each process replayed from th
 directory alone, identical; the serial devices from their raw recordings; what-ifs
 (a changed gain, calibration or mission) report where the outputs diverge; logs made
 with other message definitions are refused by channel and fingerprint; lcm-logplayer
-plays the run into a live behavior process."""
+plays the run into a live behavior process and into lcm-spy under a virtual X server."""
 import json
 import os
 import pathlib
@@ -18,6 +18,8 @@ import lcm
 import pytest
 
 import auv
+import auvtools
+from conftest import BUILD
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 REPLAY = str(ROOT / 'script' / 'auv-replay')
@@ -176,7 +178,9 @@ def test_lcm_logplayer_plays_the_run_into_a_live_behavior(demo, tmp_path, lcm_ur
     and makes the recorded decisions."""
     args = json.loads((demo / 'behavior.args').read_text())
     out = tmp_path / 'live.lcmlog'
-    env = dict(os.environ, AUV_CLOCK='replay', AUV_RUN_DIR=str(tmp_path), LCM_DEFAULT_URL=lcm_url, AUV_JOURNAL='0')
+    # lcm-logplayer plays the one log onto one bus: the behavior hears the frames there too.
+    env = dict(os.environ, AUV_CLOCK='replay', AUV_RUN_DIR=str(tmp_path), LCM_DEFAULT_URL=lcm_url, AUV_JOURNAL='0',
+               AUV_FRAMES_URL=lcm_url)
     env.pop('AUV_WARP', None)
     behavior = subprocess.Popen([bin_path('behavior')] + args + ['--replay-out', str(out)],
                                 env=env, cwd=str(demo), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -194,6 +198,108 @@ def test_lcm_logplayer_plays_the_run_into_a_live_behavior(demo, tmp_path, lcm_ur
     recorded = [(e.channel, e.data) for e in lcm.EventLog(str(demo / 'mission.lcmlog'), 'r') if e.channel in chans]
     live = [(e.channel, e.data) for e in lcm.EventLog(str(out), 'r') if e.channel in chans]
     assert len(recorded) > 50 and live == recorded
+
+
+def udp_ports_of(pid):
+    """The local ports of the UDP sockets process pid holds (/proc: its fds' inodes in net/udp, udp6)."""
+    inodes = set()
+    for fd in os.listdir('/proc/%d/fd' % pid):
+        try:
+            link = os.readlink('/proc/%d/fd/%s' % (pid, fd))
+        except OSError:
+            continue
+        if link.startswith('socket:['):
+            inodes.add(link[8:-1])
+    ports = set()
+    for table in ('udp', 'udp6'):  # Java's sockets are IPv6 ones, IPv4 groups and all
+        with open('/proc/%d/net/%s' % (pid, table)) as f:
+            for line in f.readlines()[1:]:
+                cols = line.split()
+                if cols[9] in inodes:
+                    ports.add(int(cols[1].split(':')[-1], 16))
+    return ports
+
+
+def start_xvfb(tmp_path):
+    """A virtual X server (Debian's xvfb) on a free display: (process, DISPLAY)."""
+    if not shutil.which('Xvfb'):
+        pytest.fail('Xvfb is missing: make deps installs Debian\'s xvfb')
+    r, w = os.pipe()
+    x = subprocess.Popen(['Xvfb', '-displayfd', str(w), '-screen', '0', '1280x1024x24', '-nolisten', 'tcp'],
+                         pass_fds=[w], stdout=subprocess.DEVNULL, stderr=open(tmp_path / 'xvfb.log', 'w'))
+    os.close(w)
+    number = os.read(r, 32).decode().strip()
+    os.close(r)
+    if not number:
+        x.kill()
+        pytest.fail('Xvfb did not start')
+    return x, ':' + number
+
+
+def test_lcm_logplayer_plays_the_run_into_lcm_spy(demo, tmp_path, lcm_url):
+    """lcm-spy (Debian's, started as script/auv-spy starts it, on the project's type jar)
+    under a virtual X server, on a bus lcm-logplayer plays the demo run onto at its recorded
+    pace: lcm-spy says it found every one of our types, its socket is on the bus's port, and
+    its window's table (read from the table, and each row seen drawn in a screenshot from
+    the X server) has a row for every channel of the run, decoded with our types, with the
+    run's count of messages."""
+    jar = BUILD / 'share' / 'auv-lcmtypes.jar'
+    assert jar.exists(), '%s is missing (make)' % jar
+    classes = tmp_path / 'classes'
+    subprocess.run(['javac', '-cp', '/usr/share/java/lcm.jar', '-d', str(classes),
+                    str(ROOT / 'test' / 'py' / 'spy' / 'SpyTable.java')], check=True)
+    recorded, types = {}, {}
+    for e in lcm.EventLog(str(demo / 'mission.lcmlog'), 'r'):
+        recorded[e.channel] = recorded.get(e.channel, 0) + 1
+        if e.channel not in types and not e.channel.startswith('LCM_'):
+            types[e.channel] = type(auvtools.decode(e.data, channel=e.channel)).__name__
+    ours = {ch: n for ch, n in recorded.items() if not ch.startswith('LCM_')}  # LCM_SELF_TEST: lcm-logger's
+    assert {'STATE', 'THRUST', 'FRAME_DOWN', 'SIM_FRAME_DOWN', 'TICK'} <= set(ours), sorted(recorded)
+    x, display = start_xvfb(tmp_path)
+    shot = tmp_path / 'lcm-spy.png'
+    cp = ':'.join(['/usr/share/java/lcm.jar', '/usr/share/java/jchart2d.jar', str(jar), str(classes)])
+    spy = subprocess.Popen(['java', '-cp', cp, 'SpyTable', str(shot), '--lcm-url=' + lcm_url],
+                           env=dict(os.environ, DISPLAY=display), stdin=subprocess.PIPE,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        said = []
+        for line in spy.stdout:
+            said.append(line.strip())
+            if line.strip() == 'started':
+                break
+        n_types = len(list((ROOT / 'lcmtypes').glob('*.lcm')))
+        if spy.poll() is not None or 'started' not in said:
+            pytest.fail('lcm-spy ended at its start (exit %s, X %s %s: %s): %s\n%s' % (
+                spy.wait(), display, x.poll(), (tmp_path / 'xvfb.log').read_text(), said, spy.stderr.read()[:600]))
+        assert 'Found %d LCM types' % n_types in said, said
+        port = int(re.search(r':(\d+)', lcm_url).group(1))
+        deadline = time.time() + 60
+        while port not in udp_ports_of(spy.pid) and time.time() < deadline:
+            time.sleep(0.2)
+        assert port in udp_ports_of(spy.pid), 'lcm-spy has no socket on port %d' % port
+        player = subprocess.run(['lcm-logplayer', '-l', lcm_url, str(demo / 'mission.lcmlog')],
+                                capture_output=True, text=True, timeout=300)
+        assert player.returncode == 0, player.stderr
+        time.sleep(1.0)
+        out, err = spy.communicate('read\n', timeout=60)
+    finally:
+        if spy.poll() is None:
+            spy.kill()
+            spy.wait()
+        x.terminate()
+        x.wait()
+    lines = [line.split('\t') for line in out.splitlines()]
+    assert ['title', 'LCM Spy'] in lines, out + err
+    columns = next(cols[1:] for cols in lines if cols[0] == 'columns')
+    rows = {cols[1]: dict(zip(columns + ['inked'], cols[1:])) for cols in lines if cols[0] == 'row'}
+    assert shot.stat().st_size > 0
+    for ch, n in ours.items():
+        row = rows.get(ch)
+        assert row, 'no row for %s in lcm-spy: %s' % (ch, sorted(rows))
+        assert row['Type'] == types[ch] and row['Undecodable'] == '0', (ch, row)
+        # Every message heard (a datagram lost on a loaded machine is allowed for, not a whole channel).
+        assert 0.95 * n <= int(row['Num Msgs']) <= n, (ch, n, row)
+        assert int(row['inked'].split('=')[1]) > 100, 'the row of %s is not drawn in %s' % (ch, shot)
 
 
 def test_a_restarted_process_replays_each_start(tmp_path, lcm_url):

@@ -18,14 +18,16 @@ class Frames:
     def __init__(self, url, channel):
         import lcm
         from auv import frame_event_t
-        self.type, self.lc, self.msgs, self.stop_flag = frame_event_t, lcm.LCM(url), [], False
-        self.lc.subscribe(channel, lambda c, d: self.msgs.append(frame_event_t.decode(d)))
+        import auvtools
+        self.type, self.msgs, self.stop_flag = frame_event_t, [], False
+        self.lc, self.frames_lc = lcm.LCM(url), lcm.LCM(auvtools.frames_url(url))  # the simulator's frames' group
+        self.frames_lc.subscribe(channel, lambda c, d: self.msgs.append(frame_event_t.decode(d)))
         self.thread = threading.Thread(target=self.run, daemon=True)
         self.thread.start()
 
     def run(self):
         while not self.stop_flag:
-            self.lc.handle_timeout(50)
+            self.frames_lc.handle_timeout(50)
 
     def command(self, mode, rate):
         from auv import camera_cmd_t

@@ -13,6 +13,8 @@ import time
 import lcm
 import pytest
 
+import auvtools
+
 import auv
 from topsidekit import Bridge, frame, key_set, make_key, noise_jpeg, state
 
@@ -130,6 +132,7 @@ def test_a_slow_page_loses_its_frames_and_never_slows_the_bridge(bridge, lcm_url
     slow = slow_socket(bridge.url)
     fast = Page(bridge.url)
     lc = lcm.LCM(lcm_url)
+    frames_lc = lcm.LCM(auvtools.frames_url(lcm_url))  # where the cameras publish
     jpeg = noise_jpeg()
     assert len(jpeg) > 50_000
     n_states, t0 = 600, time.monotonic()
@@ -138,8 +141,8 @@ def test_a_slow_page_loses_its_frames_and_never_slows_the_bridge(bridge, lcm_url
         for i in range(n_states):
             lc.publish('STATE', state(1_000_000 + i * 16_667, i * 0.01).encode())
             if i % 4 == 0:
-                lc.publish('FRAME_FRONT', frame('front', i // 4, jpeg).encode())
-                lc.publish('FRAME_DOWN', frame('down', i // 4, jpeg).encode())
+                frames_lc.publish('FRAME_FRONT', frame('front', i // 4, jpeg).encode())
+                frames_lc.publish('FRAME_DOWN', frame('down', i // 4, jpeg).encode())
             time.sleep(1 / 60)
         last = 1_000_000 + (n_states - 1) * 16_667
         # The reading page has every state up to the last one published.

@@ -9,6 +9,7 @@ import time
 
 import lcm
 import auv
+import auvtools
 from runkit import (assert_log_complete, assert_scored, assert_thrusters_zero_when_state_unknown, component_name,
                     processes_of, read_log, run_demo)
 
@@ -108,7 +109,7 @@ def test_garbage_on_every_channel(tmp_path, lcm_url):
     rng = random.Random(7)
 
     def spammer(p, run_dir):
-        lc = lcm.LCM(lcm_url)
+        main, frames = lcm.LCM(lcm_url), lcm.LCM(auvtools.frames_url(lcm_url))
         n = 0
         while p.poll() is None and n < 20000:
             ch = rng.choice(channels)
@@ -119,7 +120,7 @@ def test_garbage_on_every_channel(tmp_path, lcm_url):
                 # a real fingerprint with a truncated or random body: reaches the decoder
                 fp = rng.choice(list(fingerprints.values()))
                 data = fp + bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 64)))
-            lc.publish(ch, data)
+            (frames if ch.startswith(('FRAME_', 'SIM_FRAME_')) else main).publish(ch, data)
             n += 1
             time.sleep(0.002)
 
