@@ -38,6 +38,8 @@ def component_name(cmd):
     exe = os.path.basename(cmd[0])
     if exe == 'auv-camera' and '--name' in cmd:
         return 'camera-' + cmd[cmd.index('--name') + 1]
+    if exe == 'lcm-logger' and any(a.endswith('.frames.lcmlog.fifo') for a in cmd):
+        return 'lcm-logger-frames'  # the camera frames' group's logger
     return exe[4:] if exe.startswith('auv-') else exe
 
 
