@@ -225,7 +225,9 @@ def start_xvfb(tmp_path):
     if not shutil.which('Xvfb'):
         pytest.fail('Xvfb is missing: make deps installs Debian\'s xvfb')
     r, w = os.pipe()
-    x = subprocess.Popen(['Xvfb', '-displayfd', str(w), '-screen', '0', '1280x1024x24', '-nolisten', 'tcp'],
+    # -noreset: an X server resets when its last client leaves, and would then write the display
+    # number again, to a pipe long closed, and die of it
+    x = subprocess.Popen(['Xvfb', '-displayfd', str(w), '-noreset', '-screen', '0', '1280x1024x24', '-nolisten', 'tcp'],
                          pass_fds=[w], stdout=subprocess.DEVNULL, stderr=open(tmp_path / 'xvfb.log', 'w'))
     os.close(w)
     number = os.read(r, 32).decode().strip()
