@@ -178,9 +178,11 @@ static int head_event(fifo_in *f, int64_t *timestamp, size_t *whole)
 
 /* Queues the FIFOs' whole events for the file in the order of their timestamps (the
  * loggers' receive times): the earliest head goes once every FIFO has one to compare
- * with, or once it is HOLD_US old (the other logger is quiet, or flushes later). all:
- * everything there is (the end). A run's log reads as one logger's would. */
-#define HOLD_US 1000000
+ * with, or once it is HOLD_US old (the other logger is quiet, or has not flushed yet: the
+ * supervisor starts them with --flush-interval=20 ms). all: everything there is (the end).
+ * A run's log reads as one logger's would. What is held is in this process's memory: a
+ * SIGKILL loses at most HOLD_US of the log, so it is kept short. */
+#define HOLD_US 250000
 static void merge(writer *w, bool all)
 {
     int64_t now = auv_clock_wall_us();

@@ -27,7 +27,10 @@ def test_two_fifos_make_one_log_in_time_order(bin_path, run_dir, proc_env, lcm_u
         deadline = time.time() + 60
         while not (bus_fifo.exists() and frames_fifo.exists()) and time.time() < deadline:
             time.sleep(0.05)
-        now = int(time.time() * 1e6)
+        # Stamped ahead of the wall clock, so that no event is old enough to go before the other
+        # FIFO has one to compare with, however slowly this machine runs the test; at the end
+        # (SIGTERM) the writer writes what it holds.
+        now = int(time.time() * 1e6) + 60_000_000
         bus = [event(i, now + t, 'STATE', bytes([i]) * 20) for i, t in enumerate((1000, 3000, 5000, 9000))]
         frames = [event(i, now + t, 'FRAME_DOWN', bytes([100 + i]) * 70000) for i, t in enumerate((2000, 4000, 8000))]
         with open(bus_fifo, 'wb') as b, open(frames_fifo, 'wb') as f:
