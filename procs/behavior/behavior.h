@@ -28,6 +28,10 @@ typedef struct {
     bool named; /* a published tick lists it */
 } pending_input;
 
+/* A recorded tick waits for the inputs it names at most this many ticks (6.4 s of mission):
+ * frames come from a logger of their own and may be merged into the log after later ticks. */
+#define MAX_HELD_TICKS 64
+
 typedef struct mission {
     auv_proc *proc;
     auv_vm *vm;
@@ -73,7 +77,8 @@ typedef struct mission {
     int64_t *foreign_ticks;
     int32_t out_seq;
     int32_t event_seq;
-    auv_tick_t *held_tick;       /* replay: a tick whose inputs have not all arrived yet */
+    auv_tick_t *held[MAX_HELD_TICKS]; /* replay: ticks, in order, the first waiting for an input it names */
+    int n_held;
     int64_t *errors, *ticks, *dropped_inputs, *publish_failures;
     int64_t *vm_bytes;           /* the script heap, in the heartbeat (make bench-load watches it) */
 

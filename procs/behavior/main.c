@@ -82,15 +82,34 @@ static bool tick_ready(mission *m, const auv_tick_t *t)
     return true;
 }
 
-/* Replay: a tick may be recorded before an input it names; it waits for it, but
- * never past the next tick. */
-static void run_held_tick(mission *m, bool force)
+/* Replay: a tick may be recorded before an input it names (the frames' group has a
+ * logger of its own, merged by receive times): it waits for it, and the ticks after it
+ * wait behind it, but for at most MAX_HELD_TICKS ticks; then the oldest runs without
+ * what is missing. force runs every held tick (the log's end). */
+static void run_held_ticks(mission *m, bool force)
 {
-    if (!m->held_tick || (!force && !tick_ready(m, m->held_tick))) return;
-    auv_tick_t *t = m->held_tick;
-    m->held_tick = NULL;
-    mission_on_tick(m, t);
-    auv_tick_t_destroy(t);
+    int done = 0;
+    while (done < m->n_held && (force || tick_ready(m, m->held[done]))) {
+        mission_on_tick(m, m->held[done]);
+        auv_tick_t_destroy(m->held[done]);
+        done++;
+    }
+    memmove(m->held, m->held + done, (size_t)(m->n_held - done) * sizeof m->held[0]);
+    m->n_held -= done;
+}
+
+static void hold_tick(mission *m, const auv_tick_t *t)
+{
+    if (m->n_held == MAX_HELD_TICKS) {
+        auv_warn("TICK", "tick %d: an input it names is not in the log %d ticks later: run without it",
+                 m->held[0]->sequence, MAX_HELD_TICKS);
+        mission_on_tick(m, m->held[0]);
+        auv_tick_t_destroy(m->held[0]);
+        memmove(m->held, m->held + 1, (size_t)(m->n_held - 1) * sizeof m->held[0]);
+        m->n_held--;
+    }
+    m->held[m->n_held++] = auv_tick_t_copy(t);
+    run_held_ticks(m, false);
 }
 
 /* One of the last 16 this process published (more than one may be on its way
@@ -116,9 +135,8 @@ static void on_tick(const lcm_recv_buf_t *rbuf, const char *channel, const auv_t
         return;
     }
     auv_clock_observe(msg->utime);
-    run_held_tick(m, true);
-    if (m->replay && !tick_ready(m, msg)) {
-        m->held_tick = auv_tick_t_copy(msg);
+    if (m->replay && (m->n_held || !tick_ready(m, msg))) {
+        hold_tick(m, msg);
         return;
     }
     mission_on_tick(m, msg);
@@ -138,7 +156,7 @@ static void on_frame(const lcm_recv_buf_t *rbuf, const char *channel, const auv_
     mission *m = user;
     auv_clock_observe(msg->utime);
     keep_input(m, channel, msg->sequence, msg->utime, auv_frame_event_t_copy(msg));
-    run_held_tick(m, false);
+    run_held_ticks(m, false);
 }
 
 static void on_ping(const lcm_recv_buf_t *rbuf, const char *channel, const auv_ping_t *msg, void *user)
@@ -147,7 +165,7 @@ static void on_ping(const lcm_recv_buf_t *rbuf, const char *channel, const auv_p
     mission *m = user;
     auv_clock_observe(msg->utime);
     keep_input(m, channel, msg->sequence, msg->utime, auv_ping_t_copy(msg));
-    run_held_tick(m, false);
+    run_held_ticks(m, false);
 }
 
 /* An operator's command: verified when it arrives (live), then, like a frame, acted
@@ -160,7 +178,7 @@ static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, const au
     if (!msg->name || (strcmp(msg->name, "abort") && strcmp(msg->name, "start"))) return; /* not the behavior's */
     if (!m->replay && !auv_command_accept(m->commands, msg)) return;
     keep_input(m, channel, (int32_t)msg->counter, msg->utime, auv_command_t_copy(msg));
-    run_held_tick(m, false);
+    run_held_ticks(m, false);
 }
 
 /* Live only: the tick that drives everything, published for itself (and the log). */
@@ -278,6 +296,7 @@ int main(int argc, char **argv)
         auv_command_t_subscription_t *s_command = auv_command_t_subscribe(lcm, "COMMAND", on_command, &m);
         if (!m.replay) auv_proc_add_timer(p, TICK_PERIOD_US, publish_tick, &m);
         status = auv_proc_run(p);
+        run_held_ticks(&m, true); /* the log ended: what is missing will not come */
         if (!m.finished) mission_end(&m, status ? status : 143, "stopped before the mission ended");
         status = m.status;
         auv_tick_t_unsubscribe(lcm, s_tick);
@@ -289,7 +308,7 @@ int main(int argc, char **argv)
     }
     for (int i = 0; i < m.n_pending; i++) mission_free_input(m.pending[i].channel, m.pending[i].msg);
     auv_command_verifier_free(m.commands);
-    if (m.held_tick) auv_tick_t_destroy(m.held_tick);
+    for (int i = 0; i < m.n_held; i++) auv_tick_t_destroy(m.held[i]);
     if (m.vm) auv_vm_free(m.vm);
     if (m.replay && m.out) lcm_destroy(m.out);
     auv_proc_free(p);
