@@ -151,7 +151,64 @@ double bin_model_score(const cv::Mat &grey, const Quad &q, const auv_bin_params 
     if (contrast < p.min_contrast) return 0;
     // A white border, not a dark shape on the floor: brighter than what lies
     // beyond it (medians: grout lines and caustics cross both).
-    if (p.border_profiles > 0) {
+    if (p.border_profiles >= 2) {
+        // The border's verification on side means ([14], 2): each side's
+        // profile from the interior's edge outwards, averaged along the side's
+        // middle 70% (a working pixel apart), so that the sensor's and the
+        // JPEG's noise average out and a border a few grey levels brighter
+        // than the tiles still shows; its brightest point within 1.5 bands
+        // against the median of as long a stretch of floor beyond (a median:
+        // a grout line or a shadow running along the side beyond is not the
+        // floor's level, and the brightest of a flat stretch is only noise
+        // above it). Sides that leave the image are left out; the median step
+        // of the sides seen (the lower middle of an even count) must reach
+        // min_border_step.
+        double steps[4];
+        int seen = 0;
+        const double reach = 1.5 * band + 1.5, start = 2 * band + 1.5, stop = start + reach;
+        const int nt = int(stop / 0.5) + 1;
+        double profile[512];
+        for (int i = 0; i < 4; i++) {
+            cv::Point2d e = q[(i + 1) % 4] - q[i];
+            cv::Point2d n = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+            const int along = std::max(4, int(norm(e) * 0.7));
+            int used = 0;
+            std::fill(profile, profile + std::min(nt, 512), 0.0);
+            for (int k = 0; k < along; k++) {
+                cv::Point2d o = q[i] + e * (0.15 + 0.7 * (k + 0.5) / along);
+                cv::Point2d far = o + n * stop;
+                if (std::min(o.x, far.x) < 0 || std::min(o.y, far.y) < 0 ||
+                    std::max(o.x, far.x) > grey.cols - 2 || std::max(o.y, far.y) > grey.rows - 2)
+                    continue;
+                for (int j = 0; j < nt && j < 512; j++) {
+                    cv::Point2d pt = o + n * (0.5 * j);
+                    int x = int(pt.x), y = int(pt.y);
+                    double fx = pt.x - x, fy = pt.y - y;
+                    const uint8_t *r0 = grey.ptr<uint8_t>(y), *r1 = grey.ptr<uint8_t>(y + 1);
+                    profile[j] += (r0[x] * (1 - fx) + r0[x + 1] * fx) * (1 - fy) +
+                                  (r1[x] * (1 - fx) + r1[x + 1] * fx) * fy;
+                }
+                used++;
+            }
+            if (used * 2 < along) continue;
+            double peak = -1, floor_levels[512];
+            int m = 0;
+            for (int j = 0; j < nt && j < 512; j++) {
+                double t = 0.5 * j, v = profile[j] / used;
+                if (t <= reach) peak = std::max(peak, v);
+                if (t >= start) floor_levels[m++] = v;
+            }
+            if (m > 0) {
+                std::nth_element(floor_levels, floor_levels + m / 2, floor_levels + m);
+                steps[seen++] = peak - floor_levels[m / 2];
+            }
+        }
+        if (seen >= 2) {
+            for (int u = 1; u < seen; u++)  // sorted (insertion: at most 4)
+                for (int v = u; v > 0 && steps[v] < steps[v - 1]; v--) std::swap(steps[v], steps[v - 1]);
+            if (steps[(seen - 1) / 2] < p.min_border_step) return 0;
+        }
+    } else if (p.border_profiles > 0) {
         // The border's verification: across each side at six places, the
         // profile's brightest point within the band (wherever blur and the
         // corners' error put it) against the brightest of as long a stretch

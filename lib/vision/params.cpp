@@ -57,8 +57,8 @@ void auv_bin_params_default(auv_bin_params *p)
     p->min_aspect = 1.3;
     p->max_aspect = 2.2;
     p->min_contrast = 40;
-    p->min_border_step = 6;
-    p->border_profiles = 1;
+    p->min_border_step = 8;
+    p->border_profiles = 2;
     p->max_dark_ratio = 0.6;
     p->min_fill = 0.6;
     p->min_cut_score = 0.6;

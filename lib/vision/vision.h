@@ -86,9 +86,10 @@ typedef struct {
     double max_aspect;
     double min_contrast;     /* grey levels the border must be brighter than the interior */
     double min_border_step;  /* grey levels the border must be brighter than the floor beyond */
-    double border_profiles;  /* 1: that step from profiles across the sides (the border's
-                                brightest point in each against the floor beyond), 0: from
-                                fixed points halfway across the band */
+    double border_profiles;  /* 2: that step from each side's profile averaged along it (its
+                                brightest point against the floor's median beyond), 1: from
+                                single profiles across the sides (the brightest against the
+                                brightest), 0: from fixed points halfway across the band */
     double max_dark_ratio;   /* interior mean at most this times the image's mean */
     double min_fill;         /* share of the candidate quadrilateral the region fills */
     double min_cut_score;    /* least score of a bin the image's side cuts (a corner out of view) */

@@ -313,6 +313,47 @@ void other_shapes_are_not_bins(void **)
     assert_true(std::fabs(found[0].size_px[0] - 182) < 4 && std::fabs(found[0].size_px[1] - 122) < 4);
 }
 
+// A border 4 grey levels brighter than the tiles, under sensor noise of 8
+// (render2's white tiles, issue 14): the side-averaged border verification
+// still sees it, and the same dark rectangle with no border is still no bin.
+void faint_border_on_white_tiles(void **)
+{
+    auv_pool pool = pool_around();
+    View v = down_view(2.0, 0.0);
+    cv::Mat base = render(pool, v, 0.0, 0);
+    cv::Mat grey;
+    cv::cvtColor(base(cv::Rect(160, 120, 320, 240)), grey, cv::COLOR_BGR2GRAY);
+    std::vector<uint8_t> levels(grey.begin<uint8_t>(), grey.end<uint8_t>());
+    std::nth_element(levels.begin(), levels.begin() + long(levels.size() * 3 / 4), levels.end());
+    const double tile = levels[levels.size() * 3 / 4];  // a tile's level, grout left out
+    auto draw = [&](bool border) {
+        cv::Mat img = base.clone();
+        auto rect = [&](cv::Size2f size, double level) {
+            cv::Point2f pts[4];
+            cv::RotatedRect({320, 240}, size, 20).points(pts);
+            cv::Point ip[4];
+            for (int i = 0; i < 4; i++) ip[i] = cv::Point(cvRound(pts[i].x), cvRound(pts[i].y));
+            cv::fillConvexPoly(img, ip, 4, cv::Scalar::all(level), cv::LINE_AA);
+        };
+        if (border) rect({182, 122}, tile + 4);
+        rect({150, 90}, 30);
+        cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
+        cv::Mat noise(img.size(), CV_16SC3);
+        cv::RNG rng(7);
+        rng.fill(noise, cv::RNG::NORMAL, 0, 8);
+        cv::Mat noisy;
+        img.convertTo(noisy, CV_16SC3);
+        noisy += noise;
+        noisy.convertTo(img, CV_8UC3);
+        return img;
+    };
+    std::vector<auv_bin> found = auv::vision::find_bins(draw(true), params());
+    assert_int_equal(found.size(), 1);
+    assert_true(std::hypot(found[0].center_px[0] - 320, found[0].center_px[1] - 240) < 2.0);
+    if (!auv::vision::find_bins(draw(false), params()).empty())
+        fail_msg("a dark rectangle with no border on tiles of level %.0f became a bin", tile);
+}
+
 // The baseline finds a plain bin too (it is a real competitor, not a straw man).
 void baseline_finds_a_bin(void **)
 {
@@ -533,6 +574,7 @@ int main(void)
         cmocka_unit_test(bin_with_a_corner_cut_off),
         cmocka_unit_test(tiles_are_not_bins),
         cmocka_unit_test(other_shapes_are_not_bins),
+        cmocka_unit_test(faint_border_on_white_tiles),
         cmocka_unit_test(baseline_finds_a_bin),
         cmocka_unit_test(grey_and_full_scale),
         cmocka_unit_test(c_api),
