@@ -17,14 +17,23 @@ void auv_dac_map_defaults(auv_dac_map *m)
     m->supply_register = 16;
     m->supply_volts_per_count = 0.01;
     m->n_coils = 8;
+    m->di_register = 0;
+    m->n_discrete = 8;
 }
 
 int auv_dac_map_check(const auv_dac_map *m, char *err, size_t errlen)
 {
     if (m->n_outputs < 1 || m->n_outputs > AUV_DAC_MAX_OUTPUTS || m->n_inputs < 1 ||
-        m->n_inputs > AUV_DAC_MAX_INPUTS || m->n_coils < 1 || m->n_coils > AUV_DAC_MAX_COILS) {
-        snprintf(err, errlen, "%d outputs, %d inputs, %d coils: the limits are 1..%d, 1..%d, 1..%d", m->n_outputs,
-                 m->n_inputs, m->n_coils, AUV_DAC_MAX_OUTPUTS, AUV_DAC_MAX_INPUTS, AUV_DAC_MAX_COILS);
+        m->n_inputs > AUV_DAC_MAX_INPUTS || m->n_coils < 1 || m->n_coils > AUV_DAC_MAX_COILS || m->n_discrete < 0 ||
+        m->n_discrete > AUV_DAC_MAX_DISCRETE) {
+        snprintf(err, errlen,
+                 "%d outputs, %d inputs, %d coils, %d discrete inputs: the limits are 1..%d, 1..%d, 1..%d, 0..%d",
+                 m->n_outputs, m->n_inputs, m->n_coils, m->n_discrete, AUV_DAC_MAX_OUTPUTS, AUV_DAC_MAX_INPUTS,
+                 AUV_DAC_MAX_COILS, AUV_DAC_MAX_DISCRETE);
+        return -1;
+    }
+    if (m->di_register < 0 || m->di_register + m->n_discrete > 65536) {
+        snprintf(err, errlen, "discrete input addresses must lie in 0..65535");
         return -1;
     }
     if (m->ao_register < 0 || m->ao_register + m->n_outputs > 65536 || m->ai_register < 0 ||

@@ -7,6 +7,7 @@
  *   input registers   ai_register ..+n_inputs   analog inputs,  int16, ai_volts_per_count
  *   input register    supply_register           supply voltage, uint16, supply_volts_per_count
  *   coils             0 ..n_coils-1             digital outputs
+ *   discrete inputs   di_register ..+n_discrete digital inputs DI0.. (function 0x02)
  */
 #ifndef AUV_DAC_H
 #define AUV_DAC_H
@@ -21,6 +22,7 @@ extern "C" {
 #define AUV_DAC_MAX_OUTPUTS 16
 #define AUV_DAC_MAX_INPUTS 32
 #define AUV_DAC_MAX_COILS 8 /* dac_in_t.digital_out holds them in 8 bits */
+#define AUV_DAC_MAX_DISCRETE 16 /* dac_in_t.digital_in holds them in 16 bits */
 
 typedef struct auv_dac_map {
     int ao_register;               /* first analog output holding register */
@@ -33,6 +35,8 @@ typedef struct auv_dac_map {
     int supply_register;           /* the supply voltage's input register */
     double supply_volts_per_count; /* 0.01 */
     int n_coils;                   /* digital outputs */
+    int di_register;               /* first discrete input (function 0x02) */
+    int n_discrete;                /* discrete inputs DI0..: 8 */
 } auv_dac_map;
 
 void auv_dac_map_defaults(auv_dac_map *m);

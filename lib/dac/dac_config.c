@@ -24,6 +24,8 @@ int auv_dac_map_load(auv_dac_map *m, const struct auv_config *cfg, char *err, si
     m->supply_register = auv_config_read_int(&r, "dac.supply_register", m->supply_register, -MAX_WHOLE, MAX_WHOLE);
     m->supply_volts_per_count = auv_config_read_real(&r, "dac.supply_volts_per_count", m->supply_volts_per_count);
     m->n_coils = auv_config_read_int(&r, "dac.coils", m->n_coils, -MAX_WHOLE, MAX_WHOLE);
+    m->di_register = auv_config_read_int(&r, "dac.di_register", m->di_register, -MAX_WHOLE, MAX_WHOLE);
+    m->n_discrete = auv_config_read_int(&r, "dac.discrete_inputs", m->n_discrete, -MAX_WHOLE, MAX_WHOLE);
     if (auv_config_reader_status(&r, err, errlen))
         return -1;
     char why[200];

@@ -175,15 +175,17 @@ int dac_link_write_coil(dac_link *l, int coil, bool on)
     return 0;
 }
 
-static int read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply);
+static int read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply, uint16_t *discrete);
+static int read_analog(dac_link *l, uint16_t *inputs, uint16_t *supply);
 
-int dac_link_read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply)
+int dac_link_read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply, uint16_t *discrete)
 {
     if (!l->connected)
         return -1;
     const auv_dac_map *m = &l->map;
-    size_t n_bytes = (size_t)(m->n_inputs + 1) * sizeof(uint16_t);
-    uint16_t got[AUV_DAC_MAX_INPUTS + 1];
+    /* Journaled as the registers, the supply, then the discrete inputs' bits as one word. */
+    size_t n_bytes = (size_t)(m->n_inputs + 2) * sizeof(uint16_t);
+    uint16_t got[AUV_DAC_MAX_INPUTS + 2];
     if (replaying(l)) {
         /* What the module answered, as journaled; none: the read failed then. */
         if (auv_proc_replay_read(l->proc, JOURNAL_LABEL, got, sizeof got) != (long)n_bytes) {
@@ -193,18 +195,45 @@ int dac_link_read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply)
         }
         memcpy(inputs, got, (size_t)m->n_inputs * sizeof *inputs);
         *supply = got[m->n_inputs];
+        *discrete = got[m->n_inputs + 1];
         return 0;
     }
-    if (read_inputs(l, inputs, supply))
+    if (read_inputs(l, inputs, supply, discrete))
         return -1;
     memcpy(got, inputs, (size_t)m->n_inputs * sizeof *inputs);
     got[m->n_inputs] = *supply;
+    got[m->n_inputs + 1] = *discrete;
     if (l->proc)
         auv_proc_device_read(l->proc, JOURNAL_LABEL, got, n_bytes);
     return 0;
 }
 
-static int read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply)
+/* The discrete inputs (function 0x02) as bits, DIi at bit i. */
+static int read_discrete(dac_link *l, uint16_t *discrete)
+{
+    const auv_dac_map *m = &l->map;
+    *discrete = 0;
+    if (m->n_discrete == 0)
+        return 0;
+    uint8_t bits[AUV_DAC_MAX_DISCRETE];
+    if (modbus_read_input_bits(l->ctx, m->di_register, m->n_discrete, bits) != m->n_discrete) {
+        lost(l, "reading the discrete inputs");
+        return -1;
+    }
+    for (int i = 0; i < m->n_discrete; i++)
+        if (bits[i])
+            *discrete |= (uint16_t)(1u << i);
+    return 0;
+}
+
+static int read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply, uint16_t *discrete)
+{
+    if (read_analog(l, inputs, supply))
+        return -1;
+    return read_discrete(l, discrete);
+}
+
+static int read_analog(dac_link *l, uint16_t *inputs, uint16_t *supply)
 {
     const auv_dac_map *m = &l->map;
     /* One request when the supply register follows the inputs (the default

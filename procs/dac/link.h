@@ -44,8 +44,9 @@ int dac_link_write_outputs(dac_link *l, const uint16_t *regs);
 int dac_link_zero_outputs(dac_link *l);
 /* One digital output. */
 int dac_link_write_coil(dac_link *l, int coil, bool on);
-/* The analog inputs (n_inputs registers) and the supply register. */
-int dac_link_read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply);
+/* The analog inputs (n_inputs registers), the supply register and the discrete
+ * inputs (n_discrete bits, DIi at bit i), in one read tick. */
+int dac_link_read_inputs(dac_link *l, uint16_t *inputs, uint16_t *supply, uint16_t *discrete);
 void dac_link_close(dac_link *l);
 
 #endif

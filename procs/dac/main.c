@@ -6,6 +6,7 @@
 #include "dac/dac.h"
 #include "log/log.h"
 #include "proc/proc.h"
+#include "safety/safety.h"
 
 #include "dropper.h"
 #include "link.h"
@@ -27,6 +28,12 @@ typedef struct dac_ctx {
     int64_t last_thrust;      /* clock time of the last THRUST, 0: none yet */
     bool outputs_live;        /* the outputs hold a command (not zeros) */
     int pulse_timer;
+    /* The kill interlock: while the kill input reads pulled, every analog output is
+     * held at 0 V whatever THRUST says (docs/protocols/dac.md, "Discrete inputs"). */
+    auv_safety_config safety;
+    bool interlock;           /* safety.kill_interlock */
+    bool killed;              /* the kill input read pulled at the last read */
+    int64_t *kill_holds;
     int64_t *writes, *reads, *stale_zeroings, *drops, *refusals, *bad_channels;
 } dac_ctx;
 
@@ -70,9 +77,11 @@ static void on_thrust(const lcm_recv_buf_t *rbuf, const char *channel, const auv
                           m->n_outputs - 1);
             continue;
         }
-        regs[ch] = auv_dac_output_count(m, msg->voltage[i]);
+        regs[ch] = auv_dac_output_count(m, c->killed ? 0.0 : msg->voltage[i]);
         live = live || regs[ch] != auv_dac_output_count(m, 0.0);
     }
+    if (c->killed)
+        (*c->kill_holds)++;
     if (c->no_dac || !ensure_link(c))
         return;
     if (dac_link_write_outputs(&c->link, regs) == 0) {
@@ -124,7 +133,25 @@ static void on_dropper(const lcm_recv_buf_t *rbuf, const char *channel, const au
     show_link_state(c);
 }
 
-/* The read tick: inputs to DAC_IN, the stale-command rule, reconnection. */
+/* The interlock on a fresh reading: the outputs to 0 V the moment the kill reads pulled. */
+static void kill_interlock(dac_ctx *c, const auv_dac_in_t *in)
+{
+    if (!c->interlock || !in->connected)
+        return; /* unread: the last reading holds */
+    auv_safety_inputs s;
+    auv_safety_decode(&c->safety, in, &s);
+    if (s.kill_pulled && !c->killed) {
+        c->killed = true;
+        if (dac_link_zero_outputs(&c->link) == 0)
+            c->outputs_live = false;
+        auv_log_event("dac: kill switch pulled (DI%d): every output held at 0 V", c->safety.kill_input);
+    } else if (!s.kill_pulled && c->killed) {
+        c->killed = false;
+        auv_log_event("dac: kill switch in (DI%d): the outputs follow THRUST again", c->safety.kill_input);
+    }
+}
+
+/* The read tick: inputs to DAC_IN, the kill interlock, the stale-command rule, reconnection. */
 static void on_tick(auv_proc *p, void *user)
 {
     dac_ctx *c = user;
@@ -142,14 +169,16 @@ static void on_tick(auv_proc *p, void *user)
                          (double)(now - c->last_thrust) / 1e6);
             }
         }
-        uint16_t regs[AUV_DAC_MAX_INPUTS], supply = 0;
-        if (c->link.connected && dac_link_read_inputs(&c->link, regs, &supply) == 0) {
+        uint16_t regs[AUV_DAC_MAX_INPUTS], supply = 0, discrete = 0;
+        if (c->link.connected && dac_link_read_inputs(&c->link, regs, &supply, &discrete) == 0) {
             (*c->reads)++;
             in.n = m->n_inputs;
             for (int i = 0; i < m->n_inputs; i++)
                 volts[i] = auv_dac_input_volts(m, regs[i]);
             in.supply_voltage = auv_dac_supply_volts(m, supply);
+            in.digital_in = (int16_t)discrete;
             in.connected = true;
+            kill_interlock(c, &in);
         }
     }
     in.digital_out = (int8_t)c->link.coils;
@@ -167,6 +196,12 @@ static int configure(dac_ctx *c, auv_proc *p)
         return -1;
     }
     c->no_dac = auv_proc_bool(p, "propulsion.no_dac", false);
+    if (auv_safety_load(&c->safety, cfg, l->map.n_discrete, l->map.n_inputs, err, sizeof err)) {
+        auv_error("config", "%s", err);
+        return -1;
+    }
+    c->interlock = auv_proc_bool(p, "safety.kill_interlock", true);
+    c->killed = c->interlock; /* until the kill input has been read once, nothing is driven */
     const char *device = auv_proc_string(p, "dac.device", "tcp://127.0.0.1:502");
     if (auv_modbus_link_parse(device, &l->addr, err, sizeof err)) {
         const char *where = auv_config_where(cfg, "dac.device");
@@ -203,12 +238,14 @@ static int configure(dac_ctx *c, auv_proc *p)
     c->drops = auv_proc_counter(p, "drops");
     c->refusals = auv_proc_counter(p, "refusals");
     c->bad_channels = auv_proc_counter(p, "bad_channels");
+    c->kill_holds = auv_proc_counter(p, "kill_holds");
     c->pulse_timer = -1;
     if (auv_proc_add_timer(p, (int64_t)(1e6 / rate), on_tick, c) < 0)
         return -1;
-    auv_info("%s, slave %d, %d outputs, %d inputs, reading at %g Hz; dropper on output %d, %d markers%s",
-             l->name, l->slave, l->map.n_outputs, l->map.n_inputs, rate, c->dropper.output,
-             c->dropper.markers_left, c->no_dac ? "; no_dac: the module is not used" : "");
+    auv_info("%s, slave %d, %d outputs, %d inputs, %d discrete inputs, reading at %g Hz; dropper on output %d, "
+             "%d markers; kill interlock %s%s",
+             l->name, l->slave, l->map.n_outputs, l->map.n_inputs, l->map.n_discrete, rate, c->dropper.output,
+             c->dropper.markers_left, c->interlock ? "on" : "off", c->no_dac ? "; no_dac: the module is not used" : "");
     return 0;
 }
 

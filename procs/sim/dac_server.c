@@ -30,7 +30,14 @@ int sim_dac_init(sim_dac *d, const auv_config *cfg, uint32_t seed, int previous_
     d->supply_voltage = auv_config_read_real_in(&s, "sim.supply_voltage", auv_config_read_real(&s, "propulsion.supply_voltage", 33), 0, 600);
     d->supply_noise = auv_config_read_real_in(&s, "sim.supply_noise", 0.05, 0, 10);
     d->dropper_output = (int)auv_config_read_real_in(&s, "dropper.output", 0, 0, m->n_coils - 1);
+    d->kill_at = auv_config_read_real(&s, "sim.kill_at", -1);
+    d->kill_release_at = auv_config_read_real(&s, "sim.kill_release_at", -1);
+    d->mission_switch_at = auv_config_read_real(&s, "sim.mission_switch_at", 0);
+    d->leak_at = auv_config_read_real(&s, "sim.leak_at", -1);
+    d->battery_start = auv_config_read_real_in(&s, "sim.battery_start", d->supply_voltage, 0, 600);
+    d->battery_drain = auv_config_read_real_in(&s, "sim.battery_drain", 0, 0, 100);
     if (auv_config_reader_status(&s, err, errlen)) return -1;
+    if (auv_safety_load(&d->safety, cfg, m->n_discrete, m->n_inputs, err, errlen)) return -1;
 
     /* A simulator restarted in the same run takes its predecessor's port back when it can,
      * so the dac process reconnects to it without a new configuration. */
@@ -39,7 +46,7 @@ int sim_dac_init(sim_dac *d, const auv_config *cfg, uint32_t seed, int previous_
     d->ctx = modbus_new_tcp("127.0.0.1", d->port);
     int last_input = m->ai_register + m->n_inputs;
     if (m->supply_register + 1 > last_input) last_input = m->supply_register + 1;
-    d->map = modbus_mapping_new(m->n_coils, 0, m->ao_register + m->n_outputs, last_input);
+    d->map = modbus_mapping_new(m->n_coils, m->di_register + m->n_discrete, m->ao_register + m->n_outputs, last_input);
     if (!d->ctx || !d->map) {
         snprintf(err, errlen, "modbus: cannot allocate the server: %s", modbus_strerror(errno));
         return -1;
@@ -191,8 +198,24 @@ void sim_dac_sample(sim_dac *d, const sim_world *w)
     double depth = -w->body.position[2];
     double volts = depth / d->depth_b + d->depth_a + sim_noise_gauss(d->noise, d->pressure_noise);
     d->map->tab_input_registers[m->ai_register + d->pressure_channel] = auv_dac_input_count(m, volts);
-    double supply = d->supply_voltage + sim_noise_gauss(d->noise, d->supply_noise);
+    /* One battery: the supply bus the thrusters run on, and its divider on an analog input. */
+    double battery = d->battery_start - d->battery_drain * w->time;
+    if (battery < 0) battery = 0;
+    double supply = battery + sim_noise_gauss(d->noise, d->supply_noise);
     d->map->tab_input_registers[m->supply_register] = auv_dac_supply_count(m, supply);
+    const auv_safety_config *sc = &d->safety;
+    if (sc->battery_channel != d->pressure_channel)
+        d->map->tab_input_registers[m->ai_register + sc->battery_channel] =
+            auv_dac_input_count(m, auv_safety_battery_input_volts(sc, supply));
+    if (m->n_discrete > 0) {
+        double t = w->time;
+        bool pulled = d->kill_at >= 0 && t >= d->kill_at && !(d->kill_release_at >= d->kill_at && t >= d->kill_release_at);
+        bool mission = d->mission_switch_at >= 0 && t >= d->mission_switch_at;
+        bool leak = d->leak_at >= 0 && t >= d->leak_at;
+        int bits = auv_safety_encode(sc, pulled, mission, leak);
+        for (int i = 0; i < m->n_discrete; i++)
+            d->map->tab_input_bits[m->di_register + i] = (uint8_t)((bits >> i) & 1);
+    }
 }
 
 void sim_dac_outputs(const sim_dac *d, double *volts)

@@ -1,7 +1,8 @@
 /* The simulated DAC/ADC module: a Modbus TCP server (libmodbus) with the
  * register map of docs/protocols/dac.md. It takes the thruster voltages from
  * the analog outputs and the dropper from a coil, and serves the pressure
- * transducer's voltage and the supply voltage as analog inputs. */
+ * transducer's voltage, the battery and the supply voltage as analog inputs and the
+ * kill switch, mission switch and leak sensor as discrete inputs. */
 #ifndef AUV_SIM_DAC_SERVER_H
 #define AUV_SIM_DAC_SERVER_H
 
@@ -12,6 +13,7 @@
 #include "config/config.h"
 #include "dac/dac.h"
 #include "noise.h"
+#include "safety/safety.h"
 #include "world.h"
 
 enum { SIM_DAC_MAX_CLIENTS = 8 };
@@ -29,6 +31,10 @@ typedef struct {
     double pressure_noise;     /* V */
     double supply_voltage, supply_noise; /* V */
     int dropper_output;        /* dropper.output */
+    /* The safety inputs (docs/config/sim.md): simulated seconds since start, < 0 never. */
+    auv_safety_config safety;
+    double kill_at, kill_release_at, mission_switch_at, leak_at;
+    double battery_start, battery_drain; /* V, V/s: the battery, which is also the supply bus */
     bool dropper_on;
     sim_noise *noise;
     uint64_t requests, bad_requests;
@@ -57,7 +63,9 @@ int64_t sim_dac_arrival_wall_us(int fd);
 void sim_dac_stop(sim_dac *d);
 /* Listens again on the same port: 0, or -1 with the reason in err (try later). */
 int sim_dac_restart(sim_dac *d, char *err, size_t errlen);
-/* Sets the analog inputs from the world (pressure from the vehicle's depth). */
+/* Sets the inputs from the world: pressure from the vehicle's depth, the battery (on its
+ * analog input and the supply register) and the kill switch, mission switch and leak
+ * sensor (discrete inputs) at the world's time. */
 void sim_dac_sample(sim_dac *d, const sim_world *w);
 /* The analog outputs in volts, by channel (layout.n_outputs of them, at most AUV_DAC_MAX_OUTPUTS). */
 void sim_dac_outputs(const sim_dac *d, double *volts);

@@ -28,8 +28,8 @@ def signed(reg):
 class Peer:
     """modbus_peer.py serving the DAC's map; .writes() are the requests it received."""
 
-    def __init__(self, tcp_port=None, rtu=None, ai=(), supply=33.0, baud=115200):
-        argv = [sys.executable, str(HERE / 'modbus_peer.py'), '--supply', str(supply)]
+    def __init__(self, tcp_port=None, rtu=None, ai=(), supply=33.0, baud=115200, di=1):
+        argv = [sys.executable, str(HERE / 'modbus_peer.py'), '--supply', str(supply), '--di', str(di)]
         argv += ['--tcp', str(tcp_port)] if tcp_port else ['--rtu', rtu, '--baud', str(baud)]
         for ch, v in ai:
             argv += ['--ai', '%d=%g' % (ch, v)]

@@ -5,9 +5,11 @@ register map of docs/protocols/dac.md (not the project's code), over TCP or RTU.
 Every write it receives is printed on stdout as one JSON line, stamped with the monotonic
 clock, so a test checks the registers from the peer's side:
     {"t": 12.345, "fc": 16, "address": 0, "values": [0, 0, 1234, ...]}
-Input registers hold the values given with --ai CH=VOLTS and --supply VOLTS.
+Input registers hold the values given with --ai CH=VOLTS and --supply VOLTS; discrete inputs
+DI0..DI15 the bits given with --di BITS (default 1: DI0 set, a kill switch plugged in as
+config/vehicle.conf wires it).
 
-    modbus_peer.py --tcp PORT [--ai 13=0.812] [--supply 33]
+    modbus_peer.py --tcp PORT [--ai 13=0.812] [--supply 33] [--di 0x3]
     modbus_peer.py --rtu DEVICE --baud 115200
 """
 import argparse
@@ -39,7 +41,7 @@ async def on_access(fc, start, address, count, current, set_values):
     return None
 
 
-def device(slave, inputs, supply):
+def device(slave, inputs, supply, discrete):
     ir = [0] * (N_INPUTS + 1)
     for ch, volts in inputs.items():
         ir[ch] = counts(volts, 0.001)
@@ -48,7 +50,7 @@ def device(slave, inputs, supply):
         id=slave,
         simdata=(
             [SimData(0, count=N_COILS, values=False, datatype=DataType.BITS)],
-            [SimData(0, count=1, values=False, datatype=DataType.BITS)],
+            [SimData(0, values=[bool((discrete >> i) & 1) for i in range(16)], datatype=DataType.BITS)],
             [SimData(0, count=N_OUTPUTS, values=0, datatype=DataType.REGISTERS)],
             [SimData(0, values=ir, datatype=DataType.REGISTERS)],
         ),
@@ -64,9 +66,10 @@ def main():
     ap.add_argument('--slave', type=int, default=1)
     ap.add_argument('--ai', action='append', default=[])
     ap.add_argument('--supply', type=float, default=33.0)
+    ap.add_argument('--di', type=lambda s: int(s, 0), default=1)
     a = ap.parse_args()
     inputs = {int(k): float(v) for k, v in (s.split('=') for s in a.ai)}
-    dev = device(a.slave, inputs, a.supply)
+    dev = device(a.slave, inputs, a.supply, a.di)
     sys.stdout.write(json.dumps({'t': time.monotonic(), 'ready': True}) + '\n')
     sys.stdout.flush()
     if a.tcp:
