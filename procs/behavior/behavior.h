@@ -7,7 +7,10 @@
 #include "proc/proc.h"
 #include "script/script.h"
 
+#include <auv_arming_t.h>
+#include <auv_dropper_t.h>
 #include <auv_frame_event_t.h>
+#include <auv_heartbeat_t.h>
 #include <auv_ping_t.h>
 #include <auv_tick_t.h>
 #include <auv_vehicle_state_t.h>
@@ -17,14 +20,20 @@
 #define MAX_QUEUE 256
 /* The mission's exit status when the operator aborted it (COMMAND "abort"). */
 #define MISSION_ABORTED 3
+/* ... when the kill switch ended it (ARMING killed, safety.restart_on_rearm off). */
+#define MISSION_KILLED 4
 #define MAX_PENDING 64
+#define MAX_DEVICES 32
+/* A device whose last heartbeat is older than this (event time) reads as "silent". */
+#define HEALTH_SILENT_US 3000000
 
 /* A frame or ping received since the last tick, waiting for a tick to name it. */
 typedef struct {
     char channel[16];
     int32_t sequence;
     int64_t utime;
-    void *msg; /* auv_frame_event_t*, auv_ping_t* or auv_command_t* (copies) */
+    void *msg; /* a copy of the message: auv_frame_event_t*, auv_ping_t*, auv_command_t*, auv_arming_t*,
+                * auv_dropper_t* or auv_heartbeat_t*, by channel */
     bool named; /* a published tick lists it */
 } pending_input;
 
@@ -62,8 +71,28 @@ typedef struct mission {
     bool wait_for_start;         /* behavior.wait_for_start: main() runs on a "start" command */
     bool start_commanded;
     bool aborting;               /* "abort": surfacing, the mission ends at the surface */
+    char abort_why[200];         /* "aborted by the operator", "leak", ... */
     int64_t abort_utime;
     double abort_surface_depth, abort_timeout_s;
+
+    /* the vehicle's status, as the ticks name it (readable by behaviors) */
+    bool arming_required;        /* devices.arming: the mission runs while ARMING says running */
+    bool restart_on_rearm;       /* safety.restart_on_rearm */
+    int arming_state;            /* the last ARMING's state, -1 none heard */
+    char arming_reason[200];
+    int64_t arming_kept_since;   /* the last ARMING kept as an input: its since (a change keeps a new one) */
+    int arming_kept_state;
+    bool have_dropper;           /* a DROPPER_STATUS came */
+    int32_t markers_left;
+    char last_drop[200];         /* "" none yet, "accepted", "refused: why" */
+    struct {
+        char name[32];
+        int8_t state;            /* heartbeat_t STATE_ */
+        char status[64];
+        int64_t utime;
+    } health[MAX_DEVICES];
+    int n_health;
+    auv_vm_options vm_options;   /* to start the mission again from the start (restart_on_rearm) */
 
     /* inputs */
     pending_input pending[MAX_PENDING];
@@ -91,6 +120,8 @@ double events_elapsed_s(const mission *m);
 int mission_load(mission *m);
 void mission_on_tick(mission *m, const auv_tick_t *tick);
 void mission_end(mission *m, int status, const char *why);
+/* The status inputs (ARMING, DROPPER_STATUS, HEARTBEAT): what behaviors read. */
+void mission_on_status(mission *m, const char *channel, const void *msg);
 /* Frees a pending input's message by its channel's type. */
 void mission_free_input(const char *channel, void *msg);
 

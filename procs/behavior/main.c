@@ -163,6 +163,37 @@ static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, const au
     run_held_tick(m, false);
 }
 
+/* The vehicle's status, which behaviors read: kept, like a frame, until a tick names it,
+ * so a replay reads the same. ARMING comes ten times a second: only a change is kept. */
+static void on_arming(const lcm_recv_buf_t *rbuf, const char *channel, const auv_arming_t *msg, void *user)
+{
+    (void)rbuf;
+    mission *m = user;
+    auv_clock_observe(msg->utime);
+    if (msg->state == m->arming_kept_state && msg->since == m->arming_kept_since) return;
+    m->arming_kept_state = msg->state;
+    m->arming_kept_since = msg->since;
+    keep_input(m, channel, msg->state, msg->utime, auv_arming_t_copy(msg));
+    run_held_tick(m, false);
+}
+
+static void on_dropper_status(const lcm_recv_buf_t *rbuf, const char *channel, const auv_dropper_t *msg, void *user)
+{
+    (void)rbuf;
+    mission *m = user;
+    auv_clock_observe(msg->utime);
+    keep_input(m, channel, msg->sequence, msg->utime, auv_dropper_t_copy(msg));
+    run_held_tick(m, false);
+}
+
+static void on_heartbeat(const lcm_recv_buf_t *rbuf, const char *channel, const auv_heartbeat_t *msg, void *user)
+{
+    (void)rbuf;
+    mission *m = user;
+    keep_input(m, channel, msg->pid, msg->utime, auv_heartbeat_t_copy(msg));
+    run_held_tick(m, false);
+}
+
 /* Live only: the tick that drives everything, published for itself (and the log). */
 static void publish_tick(auv_proc *p, void *user)
 {
@@ -231,6 +262,10 @@ int main(int argc, char **argv)
     m.wait_for_start = auv_proc_bool(p, "behavior.wait_for_start", false);
     m.abort_surface_depth = auv_proc_real(p, "behavior.abort_surface_depth", 0.15);
     m.abort_timeout_s = auv_proc_real(p, "behavior.abort_timeout", 120);
+    /* With the arming process on, the mission starts when it says running (docs/running.md). */
+    m.arming_required = auv_proc_bool(p, "devices.arming", false);
+    m.restart_on_rearm = auv_proc_bool(p, "safety.restart_on_rearm", false);
+    m.arming_state = m.arming_kept_state = -1;
     if (!m.mission_path) {
         auv_error("behavior", "no mission: give --mission FILE.auv or behavior.mission in the configuration");
         auv_proc_free(p);
@@ -258,6 +293,7 @@ int main(int argc, char **argv)
         .print = vehicle_print_fn(),
         .print_ud = &m,
     };
+    m.vm_options = vo;
     m.vm = auv_vm_new(&vo);
     status = 70;
     if (!m.vm || vehicle_register(&m) || native_behaviors_register(&m)) {
@@ -275,6 +311,9 @@ int main(int argc, char **argv)
         auv_ping_t_subscription_t *s_ping = auv_ping_t_subscribe(lcm, "PING", on_ping, &m);
         if (!m.replay) m.commands = auv_command_verifier_for(p);
         auv_command_t_subscription_t *s_command = auv_command_t_subscribe(lcm, "COMMAND", on_command, &m);
+        auv_arming_t_subscription_t *s_arming = auv_arming_t_subscribe(lcm, "ARMING", on_arming, &m);
+        auv_dropper_t_subscription_t *s_dropper = auv_dropper_t_subscribe(lcm, "DROPPER_STATUS", on_dropper_status, &m);
+        auv_heartbeat_t_subscription_t *s_hb = auv_heartbeat_t_subscribe(lcm, "HEARTBEAT", on_heartbeat, &m);
         if (!m.replay) auv_proc_add_timer(p, TICK_PERIOD_US, publish_tick, &m);
         status = auv_proc_run(p);
         if (!m.finished) mission_end(&m, status ? status : 143, "stopped before the mission ended");
@@ -285,6 +324,9 @@ int main(int argc, char **argv)
         auv_frame_event_t_unsubscribe(lcm, s_down);
         auv_ping_t_unsubscribe(lcm, s_ping);
         auv_command_t_unsubscribe(lcm, s_command);
+        auv_arming_t_unsubscribe(lcm, s_arming);
+        auv_dropper_t_unsubscribe(lcm, s_dropper);
+        auv_heartbeat_t_unsubscribe(lcm, s_hb);
     }
     for (int i = 0; i < m.n_pending; i++) mission_free_input(m.pending[i].channel, m.pending[i].msg);
     auv_command_verifier_free(m.commands);

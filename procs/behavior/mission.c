@@ -6,6 +6,7 @@
 
 #include "clock/clock.h"
 #include "log/log.h"
+#include "safety/safety.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -138,6 +139,9 @@ void mission_free_input(const char *channel, void *msg)
 {
     if (!strcmp(channel, "PING")) auv_ping_t_destroy(msg);
     else if (!strcmp(channel, "COMMAND")) auv_command_t_destroy(msg);
+    else if (!strcmp(channel, "ARMING")) auv_arming_t_destroy(msg);
+    else if (!strcmp(channel, "DROPPER_STATUS")) auv_dropper_t_destroy(msg);
+    else if (!strcmp(channel, "HEARTBEAT")) auv_heartbeat_t_destroy(msg);
     else auv_frame_event_t_destroy(msg);
 }
 
@@ -170,23 +174,24 @@ static void drop_queue(mission *m)
     }
 }
 
-/* The operator's abort: the active behavior leaves, the queue is dropped, the vehicle
+/* The abort, whoever asked (the operator's COMMAND, the arming state's leak, battery or
+ * operator abort): the active behavior leaves with `why`, the queue is dropped, the vehicle
  * surfaces; the mission ends once it is at the surface (mission_on_tick). */
-static void mission_abort(mission *m, const auv_command_t *c)
+static void mission_abort(mission *m, const char *why)
 {
-    char text[96];
-    snprintf(text, sizeof text, "abort (counter %lld): surfacing", (long long)c->counter);
-    events_emit(m, "command", m->active ? m->active_name : "", text, 0);
     if (!m->started) {
-        mission_end(m, MISSION_ABORTED, "aborted by the operator before the start");
+        char text[260];
+        snprintf(text, sizeof text, "%s before the start", why);
+        mission_end(m, MISSION_ABORTED, text);
         return;
     }
     if (m->aborting) return;
     m->aborting = true;
+    snprintf(m->abort_why, sizeof m->abort_why, "%s", why);
     m->abort_utime = m->event_utime;
     if (m->active) {
         m->leave_requested = true;
-        snprintf(m->leave_reason, sizeof m->leave_reason, "aborted by the operator");
+        snprintf(m->leave_reason, sizeof m->leave_reason, "%s", why);
         leave_active(m);
     }
     drop_queue(m);
@@ -194,11 +199,112 @@ static void mission_abort(mission *m, const auv_command_t *c)
     vehicle_surface(m);
 }
 
+/* The kill switch: the mission ends, or with restart_on_rearm it is loaded again and
+ * waits for the arming state to say running again, to start from main(). */
+static void mission_killed(mission *m, const char *why)
+{
+    if (m->active) {
+        m->leave_requested = true;
+        snprintf(m->leave_reason, sizeof m->leave_reason, "killed: %s", why);
+        leave_active(m);
+    }
+    drop_queue(m);
+    emit_queue(m);
+    if (!m->restart_on_rearm) {
+        char text[260];
+        snprintf(text, sizeof text, "killed: %s", why);
+        mission_end(m, MISSION_KILLED, text);
+        return;
+    }
+    vehicle_stop_cameras(m);
+    vehicle_idle(m);
+    m->have_request = false;
+    m->started = m->aborting = false;
+    m->time_limit_s = 0;
+    auv_vm_free(m->vm);
+    m->vm = auv_vm_new(&m->vm_options);
+    if (!m->vm || vehicle_register(m) || native_behaviors_register(m) || mission_load(m) != 0) {
+        (*m->errors)++;
+        auv_error(m->mission_path, "cannot load the mission again after the kill");
+        m->vm = m->vm ? m->vm : auv_vm_new(&m->vm_options);
+        mission_end(m, 70, "killed, and the mission could not be loaded again");
+        return;
+    }
+    auv_log_event("mission %s loaded again: it starts from main() when re-armed", m->mission_path);
+    events_emit(m, "decision", "", "killed: the mission starts again from the start when re-armed", 0);
+}
+
+/* What `text` says without a trailing ": surfacing" (the arming state's reasons end so). */
+static void without_surfacing(const char *text, char *out, size_t len)
+{
+    size_t n = strlen(text);
+    const char *tail = ": surfacing";
+    size_t t = strlen(tail);
+    if (n >= t && !strcmp(text + n - t, tail)) n -= t;
+    snprintf(out, len, "%.*s", (int)n, text);
+}
+
+static void on_arming(mission *m, const auv_arming_t *a)
+{
+    int before = m->arming_state;
+    m->arming_state = a->state;
+    snprintf(m->arming_reason, sizeof m->arming_reason, "%s", a->reason ? a->reason : "");
+    if (a->state == before) return;
+    char text[300];
+    snprintf(text, sizeof text, "%s: %s", auv_arming_state_name(a->state), m->arming_reason);
+    auv_log_event("arming %s", text);
+    events_emit(m, "arming", m->active ? m->active_name : "", text, a->state);
+    if (!m->arming_required || m->finished) return;
+    char why[200];
+    if (a->state == AUV_ARMING_ABORTED) {
+        without_surfacing(m->arming_reason, why, sizeof why);
+        mission_abort(m, why);
+    } else if (a->state == AUV_ARMING_KILLED) {
+        mission_killed(m, m->arming_reason);
+    }
+}
+
+static void on_heartbeat(mission *m, const auv_heartbeat_t *h)
+{
+    if (!h->name) return;
+    int i = 0;
+    while (i < m->n_health && strcmp(m->health[i].name, h->name)) i++;
+    if (i == m->n_health) {
+        if (m->n_health == MAX_DEVICES) return;
+        m->n_health++;
+        snprintf(m->health[i].name, sizeof m->health[i].name, "%s", h->name);
+    }
+    m->health[i].state = h->state;
+    snprintf(m->health[i].status, sizeof m->health[i].status, "%s", h->status ? h->status : "");
+    m->health[i].utime = h->utime;
+}
+
+void mission_on_status(mission *m, const char *channel, const void *msg)
+{
+    if (!strcmp(channel, "ARMING")) {
+        on_arming(m, msg);
+    } else if (!strcmp(channel, "DROPPER_STATUS")) {
+        const auv_dropper_t *d = msg;
+        m->have_dropper = true;
+        m->markers_left = d->markers_left;
+        if (d->sequence != 0) /* 0: the dac process's "ready" at start, no drop */
+            snprintf(m->last_drop, sizeof m->last_drop, "%s%s", d->accepted ? "accepted" : "refused: ",
+                     d->accepted ? "" : (d->reason ? d->reason : ""));
+    } else if (!strcmp(channel, "HEARTBEAT")) {
+        on_heartbeat(m, msg);
+    }
+}
+
 static void mission_command(mission *m, const auv_command_t *c)
 {
     auv_log_event("operator command %s %s (counter %lld)", c->name, c->argument, (long long)c->counter);
     if (!strcmp(c->name, "abort")) {
-        mission_abort(m, c);
+        char text[96];
+        snprintf(text, sizeof text, "abort (counter %lld): surfacing", (long long)c->counter);
+        events_emit(m, "command", m->active ? m->active_name : "", text, 0);
+        /* The arming process aborts on the same command (propulsion surfaces on its word);
+         * the mission does not wait for it. */
+        mission_abort(m, "aborted by the operator");
     } else if (!strcmp(c->name, "start")) {
         char text[96];
         bool now = m->wait_for_start && !m->started && !m->start_commanded;
@@ -213,6 +319,10 @@ static void dispatch_input(mission *m, pending_input *p)
 {
     if (!strcmp(p->channel, "COMMAND")) {
         if (!m->finished) mission_command(m, p->msg);
+        return;
+    }
+    if (!strcmp(p->channel, "ARMING") || !strcmp(p->channel, "DROPPER_STATUS") || !strcmp(p->channel, "HEARTBEAT")) {
+        if (!m->finished) mission_on_status(m, p->channel, p->msg);
         return;
     }
     if (m->finished || !m->active) return;
@@ -268,11 +378,16 @@ void mission_on_tick(mission *m, const auv_tick_t *tick)
     m->event_utime = tick->utime;
     m->robot = tick->state;
     bool inputs_done = false;
-    if (!m->started && m->wait_for_start && !m->start_commanded) {
-        /* Waiting for the operator's start: only commands count; frames and pings go. */
+    bool waiting = m->wait_for_start && !m->start_commanded;
+    bool unarmed = m->arming_required && m->arming_state != AUV_ARMING_RUNNING;
+    if (!m->started && (waiting || unarmed)) {
+        /* Waiting for the operator's start, or for the arming state to say running: only
+         * commands and the status count; frames and pings go. */
         run_inputs(m, tick);
         inputs_done = true;
-        if (m->finished || !m->start_commanded) return;
+        waiting = m->wait_for_start && !m->start_commanded;
+        unarmed = m->arming_required && m->arming_state != AUV_ARMING_RUNNING;
+        if (m->finished || waiting || unarmed) return;
     }
     if (!m->started) {
         m->started = true;
@@ -294,10 +409,14 @@ void mission_on_tick(mission *m, const auv_tick_t *tick)
         if (!inputs_done) run_inputs(m, tick);
         const auv_vehicle_state_t *s = &m->robot;
         double since = ((double)m->event_utime - (double)m->abort_utime) * 1e-6;
-        if (s->depth_valid && s->depth < m->abort_surface_depth)
-            mission_end(m, MISSION_ABORTED, "aborted by the operator: at the surface");
-        else if (since > m->abort_timeout_s)
-            mission_end(m, MISSION_ABORTED, "aborted by the operator: not at the surface after the abort's time limit");
+        char text[300];
+        if (s->depth_valid && s->depth < m->abort_surface_depth) {
+            snprintf(text, sizeof text, "%s: at the surface", m->abort_why);
+            mission_end(m, MISSION_ABORTED, text);
+        } else if (since > m->abort_timeout_s) {
+            snprintf(text, sizeof text, "%s: not at the surface after the abort's time limit", m->abort_why);
+            mission_end(m, MISSION_ABORTED, text);
+        }
         return;
     }
     if (m->time_limit_s > 0 && events_elapsed_s(m) > m->time_limit_s) {

@@ -4,6 +4,7 @@
 #include "behavior.h"
 
 #include "log/log.h"
+#include "safety/safety.h"
 
 #include <auv_camera_cmd_t.h>
 #include <auv_dropper_t.h>
@@ -291,6 +292,81 @@ static int bi_mission_time_limit(auv_vm *vm, void *ud, auv_value *self, int argc
     return AUV_OK;
 }
 
+/* ---------------------------------------------------------------- the vehicle's status */
+
+static int string_value(auv_vm *vm, const char *text, auv_value *ret)
+{
+    if (auv_vm_string(vm, text, strlen(text), ret)) return auv_vm_raise(vm, "out of memory");
+    return AUV_OK;
+}
+
+static int bi_arming_state(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
+{
+    (void)self; (void)argc; (void)argv;
+    mission *m = M(ud);
+    return string_value(vm, m->arming_state < 0 ? "unknown" : auv_arming_state_name(m->arming_state), ret);
+}
+
+static int bi_arming_reason(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
+{
+    (void)self; (void)argc; (void)argv;
+    return string_value(vm, M(ud)->arming_reason, ret);
+}
+
+static int bi_markers_left(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
+{
+    (void)vm; (void)self; (void)argc; (void)argv;
+    mission *m = M(ud);
+    *ret = m->have_dropper ? auv_real(m->markers_left) : auv_null();
+    return AUV_OK;
+}
+
+static int bi_last_drop(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
+{
+    (void)self; (void)argc; (void)argv;
+    return string_value(vm, M(ud)->last_drop, ret);
+}
+
+/* The device's entry in the health table, or NULL (with an error raised when the name is no string). */
+static int device_named(auv_vm *vm, mission *m, const char *fn, auv_value name, int *index)
+{
+    size_t len;
+    const char *s = auv_value_string(name, &len);
+    if (!s) return auv_vm_raise(vm, "%s: the device's name must be a string, not %s", fn, auv_vm_type_name(vm, name));
+    *index = -1;
+    for (int i = 0; i < m->n_health; i++)
+        if (strlen(m->health[i].name) == len && !memcmp(m->health[i].name, s, len)) *index = i;
+    return AUV_OK;
+}
+
+static int bi_device_health(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
+{
+    (void)self; (void)argc;
+    mission *m = M(ud);
+    int i;
+    int rc = device_named(vm, m, "deviceHealth", argv[0], &i);
+    if (rc) return rc;
+    static const char *states[] = {"starting", "ok", "degraded", "failed", "stopping"};
+    const char *h = "unknown";
+    if (i >= 0) {
+        int8_t st = m->health[i].state;
+        h = m->event_utime - m->health[i].utime > HEALTH_SILENT_US ? "silent"
+            : st >= 0 && st <= 4                                   ? states[st]
+                                                                   : "unknown";
+    }
+    return string_value(vm, h, ret);
+}
+
+static int bi_device_status(auv_vm *vm, void *ud, auv_value *self, int argc, const auv_value *argv, auv_value *ret)
+{
+    (void)self; (void)argc;
+    mission *m = M(ud);
+    int i;
+    int rc = device_named(vm, m, "deviceStatus", argv[0], &i);
+    if (rc) return rc;
+    return string_value(vm, i >= 0 ? m->health[i].status : "", ret);
+}
+
 /* A file name inside the run directory: one path component of ordinary characters. */
 static bool safe_name(const char *s, size_t len)
 {
@@ -503,6 +579,12 @@ int vehicle_register(mission *m)
         {"findBins", 1, bi_find_bins},
         {"saveImage", 2, bi_save_image},
         {"missionTimeLimit", 1, bi_mission_time_limit},
+        {"armingState", 0, bi_arming_state},
+        {"armingReason", 0, bi_arming_reason},
+        {"markersLeft", 0, bi_markers_left},
+        {"lastDrop", 0, bi_last_drop},
+        {"deviceHealth", 1, bi_device_health},
+        {"deviceStatus", 1, bi_device_status},
     };
     for (size_t i = 0; i < sizeof fns / sizeof fns[0]; i++)
         if (auv_vm_register_function(vm, fns[i].name, fns[i].arity, fns[i].fn, m)) return -1;

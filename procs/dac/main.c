@@ -32,7 +32,8 @@ typedef struct dac_ctx {
      * held at 0 V whatever THRUST says (docs/protocols/dac.md, "Discrete inputs"). */
     auv_safety_config safety;
     bool interlock;           /* safety.kill_interlock */
-    bool killed;              /* the kill input read pulled at the last read */
+    bool killed;              /* the kill input read pulled at the last read, or not read yet */
+    bool kill_read;           /* it has been read once */
     int64_t *kill_holds;
     int64_t *writes, *reads, *stale_zeroings, *drops, *refusals, *bad_channels;
 } dac_ctx;
@@ -57,11 +58,17 @@ static bool ensure_link(dac_ctx *c)
     return now;
 }
 
+static void on_tick(auv_proc *p, void *user);
+
 static void on_thrust(const lcm_recv_buf_t *rbuf, const char *channel, const auv_thrust_t *msg, void *user)
 {
     (void)rbuf;
     (void)channel;
     dac_ctx *c = user;
+    /* A command before the kill input's first reading: read it now rather than hold the
+     * command at 0 V until the next tick. */
+    if (c->interlock && !c->kill_read && !c->no_dac && ensure_link(c))
+        on_tick(c->proc, c);
     const auv_dac_map *m = &c->link.map;
     c->last_thrust = auv_clock_now();
     uint16_t regs[AUV_DAC_MAX_OUTPUTS];
@@ -140,6 +147,7 @@ static void kill_interlock(dac_ctx *c, const auv_dac_in_t *in)
         return; /* unread: the last reading holds */
     auv_safety_inputs s;
     auv_safety_decode(&c->safety, in, &s);
+    c->kill_read = true;
     if (s.kill_pulled && !c->killed) {
         c->killed = true;
         if (dac_link_zero_outputs(&c->link) == 0)

@@ -2,6 +2,7 @@
 #include "guard.h"
 
 #include "clock/clock.h"
+#include "safety/safety.h"
 
 #include <auv_heartbeat_t.h>
 
@@ -53,12 +54,65 @@ void guard_heartbeat(guard *g, const char *name, int8_t state, int64_t now)
     g->source_stopped = state == AUV_HEARTBEAT_T_STATE_STOPPING || state == AUV_HEARTBEAT_T_STATE_FAILED;
 }
 
+void guard_require_arming(guard *g, int64_t timeout)
+{
+    g->require_arming = true;
+    g->arming_timeout = timeout;
+}
+
+void guard_arming(guard *g, int state, int64_t now)
+{
+    g->arming_heard = now;
+    g->arming_state = state;
+}
+
+/* GUARD_ZERO when the arming state forbids driving, GUARD_SURFACE when aborted, else GUARD_FOLLOW. */
+static guard_verdict arming_verdict(guard *g, int64_t now, char *why, unsigned len)
+{
+    if (!g->require_arming)
+        return GUARD_FOLLOW;
+    if (!g->arming_heard || now - g->arming_heard > g->arming_timeout) {
+        bool starting = !g->arming_heard && auv_clock_since(now, g->started) <= g->first_state_timeout;
+        g->cause = starting ? GUARD_AWAIT_ARMING : GUARD_NO_ARMING;
+        if (starting)
+            snprintf(why, len, "waiting for the first arming state");
+        else if (g->arming_heard)
+            snprintf(why, len, "no arming state for %.2f s (limit %.2f s): not running", (double)(now - g->arming_heard) / 1e6,
+                     (double)g->arming_timeout / 1e6);
+        else
+            snprintf(why, len, "no arming state heard: not running");
+        return GUARD_ZERO;
+    }
+    if (g->arming_state == AUV_ARMING_ABORTED) {
+        g->cause = GUARD_ABORTED;
+        snprintf(why, len, "aborted: surfacing");
+        return GUARD_SURFACE;
+    }
+    if (g->arming_state != AUV_ARMING_RUNNING) {
+        g->cause = GUARD_NOT_ARMED;
+        snprintf(why, len, "arming state %s: not running", auv_arming_state_name(g->arming_state));
+        return GUARD_ZERO;
+    }
+    return GUARD_FOLLOW;
+}
+
 static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why, unsigned len);
 
 guard_verdict guard_check(guard *g, int64_t now, bool need_source, char *why, unsigned len)
 {
     g->cause = GUARD_OK;
-    return verdict(g, now, need_source, why, len);
+    guard_verdict armed = arming_verdict(g, now, why, len);
+    if (armed == GUARD_ZERO)
+        return GUARD_ZERO;
+    guard_cause arming_cause = g->cause;
+    guard_verdict v = verdict(g, now, need_source, why, len);
+    /* Aborted: surface, unless the state itself forbids driving (unknown, stale). */
+    if (armed == GUARD_SURFACE && v != GUARD_ZERO) {
+        g->cause = arming_cause;
+        snprintf(why, len, "aborted: surfacing");
+        return GUARD_SURFACE;
+    }
+    return v;
 }
 
 static guard_verdict verdict(guard *g, int64_t now, bool need_source, char *why, unsigned len)

@@ -9,7 +9,10 @@
  *   - the waypoint's source has stopped: its heartbeat said "stopping" or
  *     "failed", or none came for heartbeat_timeout (a crash says nothing);
  *   - deeper than max_depth: the vehicle surfaces (latched until a new
- *     request arrives with the vehicle back above max_depth).
+ *     request arrives with the vehicle back above max_depth);
+ *   - with the arming state required (devices.arming on): no ARMING heard for
+ *     arming_timeout, or a state other than running, is zero thrust; aborted is
+ *     surfacing (propulsion drives it, whatever the behavior does).
  * All times are clock microseconds. */
 #ifndef AUV_PROPULSION_GUARD_H
 #define AUV_PROPULSION_GUARD_H
@@ -28,6 +31,10 @@ typedef enum {
     GUARD_TOO_DEEP,
     GUARD_SOURCE_STOPPED,
     GUARD_SOURCE_LOST,
+    GUARD_AWAIT_ARMING,       /* no ARMING yet, within first_state_timeout of start: not a fault */
+    GUARD_NO_ARMING,          /* none heard for arming_timeout: not running, as far as we know */
+    GUARD_NOT_ARMED,          /* heard, and not running: disarmed, armed, countdown, ended, killed */
+    GUARD_ABORTED,            /* aborted: surfacing */
 } guard_cause;
 
 typedef struct guard {
@@ -47,6 +54,11 @@ typedef struct guard {
     bool source_stopped;      /* its last heartbeat said stopping or failed */
 
     bool surfacing;           /* max_depth tripped */
+
+    bool require_arming;      /* guard_require_arming was called */
+    int64_t arming_timeout;
+    int64_t arming_heard;     /* when the last ARMING came, 0 none */
+    int arming_state;         /* its state (arming_t's constants) */
     guard_cause cause;        /* of the last guard_check */
 } guard;
 
@@ -64,6 +76,10 @@ void guard_state(guard *g, int64_t utime, int64_t now, double depth, bool known)
 void guard_request(guard *g, const char *source, int64_t now);
 /* A heartbeat (heartbeat_t STATE_ value in `state`). */
 void guard_heartbeat(guard *g, const char *name, int8_t state, int64_t now);
+/* The thrusters follow only the arming state's running (and surface on aborted); an
+ * ARMING older than timeout counts as none. */
+void guard_require_arming(guard *g, int64_t timeout);
+void guard_arming(guard *g, int state, int64_t now);
 /* The verdict now, the reason in why when it is not GUARD_FOLLOW. */
 guard_verdict guard_check(guard *g, int64_t now, bool need_source, char *why, unsigned len);
 

@@ -10,6 +10,7 @@
 
 #include "guard.h"
 
+#include <auv_arming_t.h>
 #include <auv_dac_in_t.h>
 #include <auv_heartbeat_t.h>
 #include <auv_thrust_t.h>
@@ -91,7 +92,9 @@ static void compute(prop_ctx *c)
     guard_verdict v = guard_check(&c->guard, auv_clock_now(), need_source, why, sizeof why);
     if (v == GUARD_ZERO) {
         (*c->zeroed)++;
-        note_reason(c, why, c->guard.cause != GUARD_AWAIT_STATE);
+        /* Waiting at start, and the arming state's own decisions (disarmed, killed), are not faults. */
+        guard_cause k = c->guard.cause;
+        note_reason(c, why, k != GUARD_AWAIT_STATE && k != GUARD_AWAIT_ARMING && k != GUARD_NOT_ARMED);
         auv_thrusters_zero(&c->thr, &cmd);
         publish(c, &cmd, (int8_t)mode, why);
         return;
@@ -178,6 +181,17 @@ static void on_heartbeat(const lcm_recv_buf_t *rbuf, const char *channel, const 
     guard_heartbeat(&c->guard, msg->name, msg->state, auv_clock_now());
 }
 
+static void on_arming(const lcm_recv_buf_t *rbuf, const char *channel, const auv_arming_t *msg, void *user)
+{
+    (void)rbuf;
+    (void)channel;
+    prop_ctx *c = user;
+    int before = c->guard.arming_state;
+    guard_arming(&c->guard, msg->state, auv_clock_now());
+    if (msg->state != before)
+        compute(c); /* a kill or an abort acts now, not at the next tick */
+}
+
 static void on_dac_in(const lcm_recv_buf_t *rbuf, const char *channel, const auv_dac_in_t *msg, void *user)
 {
     (void)rbuf;
@@ -237,6 +251,15 @@ static int configure(prop_ctx *c, auv_proc *p)
     }
     guard_init(&c->guard, (int64_t)(state_timeout * 1e6), (int64_t)(hb_timeout * 1e6), max_depth);
     guard_expect_state(&c->guard, auv_clock_now(), (int64_t)(first_state_timeout * 1e6));
+    /* With the arming process on (docs/config/safety.md), nothing drives unless it says running. */
+    bool require_arming = auv_proc_bool(p, "devices.arming", false);
+    double arming_timeout = auv_proc_real(p, "propulsion.arming_timeout", 0.5);
+    if (!(arming_timeout > 0)) {
+        auv_error("config", "propulsion.arming_timeout must be positive");
+        return -1;
+    }
+    if (require_arming)
+        guard_require_arming(&c->guard, (int64_t)(arming_timeout * 1e6));
     c->computes = auv_proc_counter(p, "computes");
     c->zeroed = auv_proc_counter(p, "zeroed");
     c->requests = auv_proc_counter(p, "requests");
@@ -244,8 +267,9 @@ static int configure(prop_ctx *c, auv_proc *p)
         auv_proc_add_timer(p, (int64_t)check_period, on_check_supply, c) < 0)
         return -1;
     auv_info("%zu thrusters, recomputing at %g Hz and on every state; state timeout %g s, heartbeat timeout "
-             "%g s, max depth %g m",
-             c->thr.n, rate, state_timeout, hb_timeout, max_depth);
+             "%g s, max depth %g m; %s",
+             c->thr.n, rate, state_timeout, hb_timeout, max_depth,
+             require_arming ? "driving only while the arming state is running" : "no arming state required");
     return 0;
 }
 
@@ -267,7 +291,9 @@ int main(int argc, char **argv)
     auv_waypoint_t_subscription_t *s_wp = auv_waypoint_t_subscribe(lcm, "WAYPOINT", on_waypoint, &c);
     auv_heartbeat_t_subscription_t *s_hb = auv_heartbeat_t_subscribe(lcm, "HEARTBEAT", on_heartbeat, &c);
     auv_dac_in_t_subscription_t *s_in = auv_dac_in_t_subscribe(lcm, "DAC_IN", on_dac_in, &c);
+    auv_arming_t_subscription_t *s_arm = auv_arming_t_subscribe(lcm, "ARMING", on_arming, &c);
     status = auv_proc_run(p);
+    auv_arming_t_unsubscribe(lcm, s_arm);
     auv_vehicle_state_t_unsubscribe(lcm, s_state);
     auv_waypoint_t_unsubscribe(lcm, s_wp);
     auv_heartbeat_t_unsubscribe(lcm, s_hb);

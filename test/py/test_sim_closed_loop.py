@@ -14,7 +14,7 @@ from simrun import SIM_CONF, Sim, Truth, load_config
 
 TARGET = (5.0, 3.0, -1.5)
 HEADING = math.pi / 2
-PROCS = ['dvl', 'depth', 'dac', 'propulsion']
+PROCS = ['dvl', 'depth', 'dac', 'arming', 'propulsion']  # propulsion drives only while auv-arming says running
 DEVICE_KEY = {'dac': 'dmm32'}  # the configuration's devices key of a process, where it differs
 # Every noise of the simulator stays on, the DVL's dropouts included (lib/nav bridges a
 # short dropout from the last locked sample, so it loses no distance).
