@@ -279,3 +279,34 @@ def test_bad_device_address_is_a_configuration_error(bin_path, run_dir, proc_env
     rc = dac.proc.wait(5)
     assert rc == 78
     assert 'dac.device' in dac.log() and 'tcp://HOST:PORT' in dac.log()
+
+
+@pytest.mark.parametrize('plugged', [False, True])
+def test_kill_interlock_holds_the_outputs_at_zero_while_thrust_keeps_coming(plugged, bin_path, run_dir, proc_env,
+                                                                             lcm_url, bus):
+    """The independent peer serves DI0 (the kill switch, pulled at 0 as config/vehicle.conf
+    wires it): pulled, every analog output write is 0 V however many THRUST messages ask for
+    more; plugged in, the same commands reach the outputs (so the test can tell)."""
+    port = free_port()
+    peer = Peer(tcp_port=port, di=1 if plugged else 0)
+    dac = Dac(bin_path, run_dir, proc_env, 'tcp://127.0.0.1:%d' % port, lcm_url)
+    try:
+        _, st = bus.wait('DAC_IN', lambda m: m.connected, timeout=10)
+        assert st.digital_in & 1 == int(plugged)
+        n = len(peer.writes())
+        for _ in range(40):
+            bus.publish('THRUST', thrust([1.0, -2.0, 0.5, 3.25]))
+            time.sleep(0.025)
+        writes = [w for w in peer.writes()[n:] if w['fc'] == 16]
+        assert len(writes) >= 20, dac.log()
+        if plugged:
+            assert outputs(writes[-1]) == [0.5, 3.25, 1.0, -2.0, 0, 0, 0, 0]
+        else:
+            assert all(all_zero(w) for w in writes), [outputs(w) for w in writes if not all_zero(w)][:3]
+            holds = lambda m: m.counters[list(m.counter_names).index('kill_holds')]  # noqa: E731
+            got = bus.wait('HEARTBEAT', lambda m: m.name == 'dac' and 'kill_holds' in m.counter_names and
+                           holds(m) >= 20, timeout=5)
+            assert got is not None, dac.log()
+    finally:
+        dac.stop()
+        peer.stop()

@@ -401,3 +401,52 @@ def test_sagging_supply_lowers_thrust_limits(prop, bus):
     while 'supply 8.00 V' not in prop.log() and time.monotonic() < end:
         time.sleep(0.02)
     assert 'supply 8.00 V against 16.00 V nominal: thrust limits at 25%' in prop.log()
+
+
+def arming(st, reason='test'):
+    from auv import arming_t
+    a = arming_t()
+    a.utime = a.since = now_us()
+    a.state = st
+    a.reason = reason
+    a.battery_voltage = 16.0
+    return a
+
+
+def test_with_arming_required_nothing_drives_unless_running(bin_path, run_dir, proc_env, lcm_url, bus):
+    """devices.arming on: no ARMING heard is zero thrust, running follows, a stale ARMING is
+    zero again, aborted surfaces whatever the request (docs/running.md, "Arming")."""
+    from auv import arming_t
+    p = Propulsion(bin_path, run_dir, proc_env, lcm_url, extra='arming_timeout = 0.5;\n}\ndevices {\narming = "on";')
+    try:
+        assert bus.wait('THRUST', timeout=5) is not None, p.log()
+        bus.publish('HEARTBEAT', heartbeat())
+        bus.publish('WAYPOINT', waypoint([5, 0, -1], 0.0))
+        time.sleep(0.1)
+        m = thrust_on(bus, state())
+        assert zero(m) and 'arming' in m.reason, m.reason
+        # Armed but not running (the countdown): still zero.
+        bus.publish('ARMING', arming(arming_t.COUNTDOWN))
+        time.sleep(0.05)
+        m = thrust_on(bus, state())
+        assert zero(m) and m.reason == 'arming state countdown: not running', m.reason
+        running = arming(arming_t.RUNNING)
+        bus.publish('ARMING', running)
+        time.sleep(0.05)
+        m = thrust_on(bus, state())
+        assert not zero(m) and m.force[0] > 1, m.reason
+        # ARMING stops: zero once the last is older than arming_timeout (message time).
+        last = running.utime
+        got = bus.wait('THRUST', lambda m: m.reason.startswith('no arming state for'), timeout=3)
+        assert got is not None, p.log()
+        assert zero(got[1]) and 0.5 <= (got[1].utime - last) / 1e6 <= 0.75
+        # Aborted: the vehicle surfaces although the request is a waypoint ahead at 1 m.
+        bus.publish('ARMING', arming(arming_t.ABORTED, 'leak: surfacing'))
+        time.sleep(0.05)
+        m = thrust_on(bus, state())
+        assert m.mode == waypoint_t.MODE_SURFACE and m.reason == 'aborted: surfacing', (m.mode, m.reason)
+        bus.publish('ARMING', arming(arming_t.KILLED))
+        time.sleep(0.05)
+        assert zero(thrust_on(bus, state()))
+    finally:
+        p.stop()

@@ -77,7 +77,9 @@ def live(tmp_path_factory):
 def test_the_page_loads_live(live):
     live.wait("window.topside.mode === 'live' && Object.keys(window.topside.heartbeats).length >= 5")
     assert live.page.inner_text('#mode') == 'live'
-    assert 'no arming state on the bus' in live.page.inner_text('#arming')
+    # The arming process's ARMING, field by field, once the mission runs.
+    live.wait("window.topside.arming !== null && window.topside.arming.state === 3")
+    assert 'the mission runs' in live.page.inner_text('#arming')
     assert not live.page.locator('#abort').is_disabled()  # the key is there: commands may be sent
     rows = live.page.inner_text('#health')
     for name in ('behavior', 'dvl', 'propulsion', 'depth'):
