@@ -290,7 +290,7 @@ build/fuzz/libauv-fuzz.a: $(FUZZ_OBJ)
 	ar rcs $@ $^
 # fuzz_lcm_handlers hosts the processes themselves: their sources built again
 # for the fuzzer, each main() renamed auv_main_<process>.
-FUZZ_HOSTED := acoustics behavior camera dac depth dvl propulsion sim
+FUZZ_HOSTED := acoustics behavior camera dac depth dvl propulsion sim arming
 FUZZ_HOSTED_OBJ := $(foreach n,$(FUZZ_HOSTED),$(patsubst %,build/fuzz/obj/%.o,$(wildcard procs/$(n)/*.c procs/$(n)/*.cpp)))
 build/fuzz/obj/procs/%.c.o: procs/%.c | $(GEN_STAMP)
 	@mkdir -p $(dir $@)

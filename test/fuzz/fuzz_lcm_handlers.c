@@ -36,6 +36,8 @@
 #include "proc/proc.h"
 
 #include <auv_altitude_t.h>
+#include <auv_arming_t.h>
+#include <auv_behavior_event_t.h>
 #include <auv_camera_cmd_t.h>
 #include <auv_command_t.h>
 #include <auv_dac_in_t.h>
@@ -53,7 +55,7 @@
 int LLVMFuzzerRunDriver(int *argc, char ***argv, int (*cb)(const uint8_t *data, size_t size));
 
 typedef int (*main_fn)(int argc, char **argv);
-#define PROCS(X) X(acoustics) X(behavior) X(camera) X(dac) X(depth) X(dvl) X(propulsion) X(sim)
+#define PROCS(X) X(acoustics) X(behavior) X(camera) X(dac) X(depth) X(dvl) X(propulsion) X(sim) X(arming)
 #define DECLARE(n) int auv_main_##n(int argc, char **argv);
 PROCS(DECLARE)
 
@@ -109,6 +111,13 @@ static const entry g_entries[] = {
     {P_sim, "SIM_FAULT", __auv_sim_fault_t_get_hash},
     {P_behavior, "COMMAND", __auv_command_t_get_hash},
     {P_camera, "COMMAND", __auv_command_t_get_hash},
+    {P_arming, "DAC_IN", __auv_dac_in_t_get_hash},
+    {P_arming, "COMMAND", __auv_command_t_get_hash},
+    {P_arming, "BEHAVIOR_EVENT", __auv_behavior_event_t_get_hash},
+    {P_propulsion, "ARMING", __auv_arming_t_get_hash},
+    {P_behavior, "ARMING", __auv_arming_t_get_hash},
+    {P_behavior, "DROPPER_STATUS", __auv_dropper_t_get_hash},
+    {P_behavior, "HEARTBEAT", __auv_heartbeat_t_get_hash},
 };
 #define N_ENTRIES (sizeof g_entries / sizeof g_entries[0])
 

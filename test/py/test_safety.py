@@ -2,6 +2,7 @@
 simulator through the whole system (auv-run, the demo mission): what the simulator applies
 to the thrusters (SIM_TRUTH.thrust, simulated time) and how the mission ends. The figures
 (kill to zero thrust, leak to the surface) are printed in mission time (pytest -s shows them)."""
+import math
 import os
 import subprocess
 import sys
@@ -14,8 +15,8 @@ from runkit import ROOT, WARP
 SURFACE = 0.15  # behavior.abort_surface_depth: the mission's own "at the surface"
 
 
-def run(tmp_path, name, sets, mission='demo.auv', time_limit=None):
-    cmd = [sys.executable, os.path.join(ROOT, 'script', 'auv-run'), '--config', os.path.join(ROOT, 'config', 'sim.conf'),
+def run(tmp_path, name, sets, mission='demo.auv', time_limit=None, config='sim.conf'):
+    cmd = [sys.executable, os.path.join(ROOT, 'script', 'auv-run'), '--config', os.path.join(ROOT, 'config', config),
            '--mission', os.path.join(ROOT, 'script', 'missions', mission) if '/' not in mission else mission,
            '--warp', str(WARP), '--run', name, '--logs', str(tmp_path), '--no-plot']
     for s in sets:
@@ -76,6 +77,27 @@ def kill_mid_mission(tmp_path, extra_sets):
     assert 'mission ended: killed: kill switch pulled' in ev
     assert 'dac: kill switch pulled (DI0): every output held at 0 V' in ev
     assert 'killed' in out.split('== mission summary')[1]
+
+
+def test_kill_in_the_hard_pool_the_thrusters_spin_down_over_their_lag(tmp_path):
+    """config/sim-hard.conf: sim.thruster_tau = 0.15. The outputs go to 0 V as fast as in the
+    kind pool; what the water gets decays with the thrusters' own lag, e^(-t/tau)."""
+    kill_at = 40.0
+    code, out, run_dir = run(tmp_path, 'hardkill', ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at],
+                             config='sim-hard.conf')
+    assert code == 4, out
+    truth, _ = truth_and_arming(run_dir)
+    peak = max(max(abs(f) for f in th) for st, th, _, _ in truth if kill_at - 1 <= st < kill_at)
+    assert peak > 2, 'the thrusters were hardly driven before the kill: the test shows nothing'
+
+    def below(newtons):
+        return next(st for st, th, _, _ in truth if st >= kill_at and all(abs(f) < newtons for f in th)) - kill_at
+    figures = {n: below(n) for n in (1.0, 0.1)}
+    print('hard pool, kill to applied thrust below 1 N: %.2f s, below 0.1 N: %.2f s, zero: %.2f s (from %.1f N)' % (
+        figures[1.0], figures[0.1], zero_after(truth, kill_at), peak))
+    # The 0 V command within 0.1 s, then the lag: tau ln(peak / 1 N), with a step's slack.
+    tau = 0.15
+    assert figures[1.0] <= 0.1 + tau * math.log(peak / 1.0) + 0.05, figures
 
 
 def test_kill_released_and_rearmed_restarts_the_mission(tmp_path):
