@@ -102,10 +102,9 @@ static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, const au
         return; /* the others are not the arming state's */
     if (!auv_command_accept(c->commands, msg))
         return;
-    char why[96];
-    snprintf(why, sizeof why, "aborted by the operator (counter %lld)", (long long)msg->counter);
     int from = c->arming.state;
-    int did = auv_arming_abort(&c->arming, why, auv_clock_now());
+    auv_log_event("arming: operator abort (counter %lld)", (long long)msg->counter);
+    int did = auv_arming_abort(&c->arming, "aborted by the operator", auv_clock_now());
     if (!did)
         auv_log_event("arming: operator abort (counter %lld) while %s: nothing to abort", (long long)msg->counter,
                       auv_arming_state_name(from));

@@ -44,8 +44,33 @@ static int on_option(void *user, const char *opt, const char *arg)
     return 0;
 }
 
+static bool status_channel(const char *channel)
+{
+    return !strcmp(channel, "ARMING") || !strcmp(channel, "DROPPER_STATUS") || !strcmp(channel, "HEARTBEAT");
+}
+
+/* Replay from the log: the log holds the status messages from before this behavior
+ * started (and, of ARMING, every repetition), which no tick names; they go once 1 s older
+ * than the newest, so that they do not crowd out the inputs the ticks name (live, the
+ * next tick names every input kept). */
+#define STATUS_KEPT_US 1000000
+
+static void let_old_status_go(mission *m, int64_t utime)
+{
+    for (int i = 0; i < m->n_pending;) {
+        pending_input *p = &m->pending[i];
+        if (status_channel(p->channel) && p->utime < utime - STATUS_KEPT_US) {
+            mission_free_input(p->channel, p->msg);
+            *p = m->pending[--m->n_pending];
+        } else {
+            i++;
+        }
+    }
+}
+
 static void keep_input(mission *m, const char *channel, int32_t seq, int64_t utime, void *copy)
 {
+    if (m->replay && status_channel(channel)) let_old_status_go(m, utime);
     if (m->n_pending == MAX_PENDING) {
         /* The oldest unnamed input goes: a behavior that cannot keep up sees the newest frames. */
         (*m->dropped_inputs)++;
@@ -170,7 +195,8 @@ static void on_arming(const lcm_recv_buf_t *rbuf, const char *channel, const auv
     (void)rbuf;
     mission *m = user;
     auv_clock_observe(msg->utime);
-    if (msg->state == m->arming_kept_state && msg->since == m->arming_kept_since) return;
+    /* Replayed from the log, every one: the ticks say which were kept live. */
+    if (!m->replay && msg->state == m->arming_kept_state && msg->since == m->arming_kept_since) return;
     m->arming_kept_state = msg->state;
     m->arming_kept_since = msg->since;
     keep_input(m, channel, msg->state, msg->utime, auv_arming_t_copy(msg));

@@ -181,7 +181,7 @@ def test_lcm_logplayer_plays_the_run_into_a_live_behavior(demo, tmp_path, lcm_ur
     behavior = subprocess.Popen([bin_path('behavior')] + args + ['--replay-out', str(out)],
                                 env=env, cwd=str(demo), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     time.sleep(0.5)
-    player = subprocess.run(['lcm-logplayer', '-s', '5', '-e', '^(TICK|STATE|FRAME_FRONT|FRAME_DOWN|PING)$', '-l',
+    player = subprocess.run(['lcm-logplayer', '-s', '5', '-e', '^(TICK|STATE|FRAME_FRONT|FRAME_DOWN|PING|ARMING|DROPPER_STATUS|HEARTBEAT)$', '-l',
                              lcm_url, str(demo / 'mission.lcmlog')], capture_output=True, text=True, timeout=120)
     assert player.returncode == 0, player.stderr
     try:

@@ -78,6 +78,10 @@ def mission_on_a_small_disk(tmp_path, lcm_url):
     logged = {round(float(l.split(' t ')[1].split()[0]), 3) for l in lines if ' t ' in l}
     ticks = [auv.tick_t.decode(e.data).utime for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')
              if e.channel == 'TICK']
+    # The mission's time starts at the tick main() ran on (after the arming state said running).
+    started = next(auv.behavior_event_t.decode(e.data).utime for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')
+                   if e.channel == 'BEHAVIOR_EVENT' and auv.behavior_event_t.decode(e.data).kind == 'mission_start')
+    ticks = [u for u in ticks if u >= started]
     elapsed = [round((u - ticks[0]) / 1e6, 3) for u in ticks]
     elapsed = [t for t in elapsed if t <= max(logged)]  # the ticks after the mission's end write none
     assert len(elapsed) > 100
