@@ -152,7 +152,7 @@ int main(int argc, char **argv)
     if (!p)
         return status;
     static arming_ctx c;
-    c.proc = p;
+    c = (arming_ctx){.proc = p}; /* a fresh state when main runs again in one program (the fuzz harness) */
     char err[400];
     auv_dac_map map;
     auv_safety_config cfg;

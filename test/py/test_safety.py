@@ -82,10 +82,12 @@ def kill_mid_mission(tmp_path, extra_sets):
 def test_kill_in_the_hard_pool_the_thrusters_spin_down_over_their_lag(tmp_path):
     """config/sim-hard.conf: sim.thruster_tau = 0.15. The outputs go to 0 V as fast as in the
     kind pool; what the water gets decays with the thrusters' own lag, e^(-t/tau)."""
+    # restart_on_rearm keeps the mission (and so the log) going after the kill, for the
+    # spin-down to be seen whole; the run ends at its time limit.
     kill_at = 40.0
-    code, out, run_dir = run(tmp_path, 'hardkill', ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at],
-                             config='sim-hard.conf')
-    assert code == 4, out
+    code, out, run_dir = run(tmp_path, 'hardkill', ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at,
+                                                     'safety.restart_on_rearm=1'], config='sim-hard.conf', time_limit=45)
+    assert code == 124, out
     truth, _ = truth_and_arming(run_dir)
     peak = max(max(abs(f) for f in th) for st, th, _, _ in truth if kill_at - 1 <= st < kill_at)
     assert peak > 2, 'the thrusters were hardly driven before the kill: the test shows nothing'
