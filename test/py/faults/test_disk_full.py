@@ -86,6 +86,10 @@ def mission_on_a_small_disk(tmp_path, lcm_url):
     logged = sorted(float(l.split(' t ')[1].split()[0]) for l in lines if ' t ' in l)
     ticks = [auv.tick_t.decode(e.data).utime for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')
              if e.channel == 'TICK']
+    # The mission's time starts at the tick main() ran on (after the arming state said running).
+    started = next(auv.behavior_event_t.decode(e.data).utime for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')
+                   if e.channel == 'BEHAVIOR_EVENT' and auv.behavior_event_t.decode(e.data).kind == 'mission_start')
+    ticks = [u for u in ticks if u >= started]
     elapsed = [(u - ticks[0]) / 1e6 for u in ticks]
     elapsed = [t for t in elapsed if t <= logged[-1] + 0.001]  # the ticks after the mission's end write none
     assert len(elapsed) > 100
