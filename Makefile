@@ -95,12 +95,12 @@ UVC_EMU   := $(BUILD)/lib/auv-uvc-emu.so
 
 .PHONY: all build-all deps test test-unit test-py run bench-lcm spy fuzz fuzz-build clean \
         bench-vm bench-control bench-sim bench-vision bench-sensors bench-load bench-replay valgrind replay plot sweep test-faults \
-        topside bench-topside
+        topside bench-topside preflight
 
 # Public targets run the set-up, then a second make that sees the installed
 # packages when it parses (pkg-config is read then).
 all test test-unit test-py plot sweep run bench-lcm bench-vm bench-control bench-sim bench-vision bench-sensors bench-load \
-  bench-replay valgrind spy fuzz replay test-faults topside bench-topside: deps
+  bench-replay valgrind spy fuzz replay test-faults topside bench-topside preflight: deps
 deps:
 	@script/deps
 all:
@@ -211,6 +211,12 @@ MISSION ?= script/missions/demo.auv
 run:
 	@$(MAKE) --no-print-directory build-all
 	$(PYTHON) script/auv-run --config $(or $(CONFIG),config/sim.conf) --mission $(MISSION) --warp $(WARP)
+
+# The configured devices checked before a dive, no mission (script/auv-run --preflight,
+# docs/preflight.md): CONFIG=config/vehicle.conf on the vehicle; real time unless WARP= is given.
+preflight:
+	@$(MAKE) --no-print-directory build-all
+	$(PYTHON) script/auv-run --preflight --config $(or $(CONFIG),config/sim.conf)$(if $(filter command line,$(origin WARP)), --warp $(WARP))
 
 # Plays a recorded run into one fresh process alone (PROC=, default behavior): identical,
 # or the first difference (script/auv-replay, docs/running.md).

@@ -43,11 +43,11 @@ HEARTBEAT_STATES = {0: 'starting', 1: 'ok', 2: 'degraded', 3: 'failed', 4: 'stop
 
 
 class Row:
-    """One line of the table. A required check that is not PASS fails the preflight; one that
-    only warns is at worst WARN."""
+    """One line of the table. A FAIL fails the preflight; a check that only warns
+    (docs/preflight.md) gives at worst WARN."""
 
-    def __init__(self, check, required, result, detail):
-        self.check, self.required, self.result, self.detail = check, required, result, detail
+    def __init__(self, check, result, detail):
+        self.check, self.result, self.detail = check, result, detail
 
     @property
     def failed(self):
@@ -77,7 +77,7 @@ def documented_keys(docs=None):
     index in docs/config/README.md ("The sections"); a section's keys are the first column of
     every table headed `key` or `name` (in docs/config/*.md and docs/*.md) under the nearest
     heading that names the section in backticks, and every `section.key` written in backticks
-    in those pages. The reference is the one list of the keys there are: a key the code reads
+    in docs/config/*.md. The reference is the one list of the keys there are: a key the code reads
     and the reference lacks is a documentation bug, and preflight says so."""
     docs = pathlib.Path(docs or auvtools.ROOT / 'docs')
     ident = re.compile(r'`([a-z_][a-z0-9_]*)`')
@@ -104,10 +104,11 @@ def documented_keys(docs=None):
         if header == 'section':
             for s in ident.findall(first):
                 known[s] = set()
-    for page in sorted((docs / 'config').glob('*.md')) + sorted(docs.glob('*.md')):
+    for page in sorted((docs / 'config').glob('*.md')):
         for s, k in dotted.findall(page.read_text()):
             if s in known:
                 known[s].add(k)
+    for page in sorted((docs / 'config').glob('*.md')) + sorted(docs.glob('*.md')):
         for sections, header, first in tables(page):
             if header in ('key', 'name'):
                 for s in sections:
@@ -147,16 +148,16 @@ def settings(cfg):
 def check_configuration(config_path, cfg, bad_settings):
     unknown = unknown_keys(cfg, documented_keys())
     if unknown or bad_settings:
-        return Row('configuration', True, FAIL, '; '.join(
+        return Row('configuration', FAIL, '; '.join(
             (['unknown key%s: %s' % ('s' if len(unknown) > 1 else '', ', '.join(unknown))] if unknown else [])
             + bad_settings))
-    return Row('configuration', True, PASS, '%s: %d keys evaluated, each one in docs/config' % (config_path, len(cfg)))
+    return Row('configuration', PASS, '%s: %d keys evaluated, each one in docs/config' % (config_path, len(cfg)))
 
 
 def unloadable(config_path, error):
     """--preflight on a configuration that does not evaluate: the one row, and exit 1."""
     first = str(error).splitlines()[0] if str(error) else 'auv-config failed'
-    rows = [Row('configuration', True, FAIL, 'does not evaluate: %s' % first)]
+    rows = [Row('configuration', FAIL, 'does not evaluate: %s' % first)]
     print(table(rows))
     status, line = verdict(rows)
     print(line)
@@ -168,7 +169,7 @@ def check_disk(run_dir, min_free_gb):
     u = shutil.disk_usage(run_dir)
     detail = '%.1f GB free of %.1f GB under %s (at least %g GB asked)' % (u.free / 1e9, u.total / 1e9, run_dir.parent,
                                                                         min_free_gb)
-    return Row('log disk', True, PASS if u.free >= min_free_gb * 1e9 else FAIL, detail)
+    return Row('log disk', PASS if u.free >= min_free_gb * 1e9 else FAIL, detail)
 
 
 class _Timex(ctypes.Structure):
@@ -201,7 +202,7 @@ def check_clock(heartbeat_offsets, warp):
     built = os.path.getmtime(auvtools.bin_path('config'))
     stamp = time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime(now))
     if now < built:
-        return Row('clock', True, FAIL, '%s is before this build was made (%s): set the clock' % (
+        return Row('clock', FAIL, '%s is before this build was made (%s): set the clock' % (
             stamp, time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(built))))
     sync = clock_synchronized()
     parts = [stamp, {True: 'synchronized', False: 'not synchronized (no NTP)', None: 'synchronization unknown'}[sync]]
@@ -212,7 +213,7 @@ def check_clock(heartbeat_offsets, warp):
         if abs(worst[1]) / warp > 0.5:
             parts[-1] = '%s is %.1f s off the run\'s clock (another computer\'s clock?)' % (worst[0], worst[1] / warp)
             result = WARN
-    return Row('clock', False, result, ', '.join(parts))
+    return Row('clock', result, ', '.join(parts))
 
 
 # ---------------------------------------------------------------- the bus
@@ -307,7 +308,6 @@ class Check:
     """A check on what one channel says. decide() gives a Row once the evidence is in (None
     until then); final() gives one at the wall-clock limit with whatever there is."""
     name = channel = process = None
-    required = True
 
     def __init__(self, cfg, opts):
         self.cfg, self.opts = cfg, opts
@@ -322,7 +322,7 @@ class Check:
         msgs = bus.get(self.channel)
         if msgs:
             return self.judge(last_window(msgs, self.opts['window']), bus)
-        return Row(self.name, self.required, FAIL, 'no %s message in %.0f s (%s)' % (
+        return Row(self.name, FAIL, 'no %s message in %.0f s (%s)' % (
             self.channel, waited, status_of(bus, self.process)))
 
     def judge(self, msgs, bus):
@@ -342,9 +342,9 @@ class DvlCheck(Check):
         if msgs[-1].bad_checksums:
             detail += ', %d bad checksums' % msgs[-1].bad_checksums
         if share < self.opts['min_lock']:
-            return Row(self.name, True, FAIL, detail + ': no steady bottom lock (below %d%% of the ensembles)' % (
+            return Row(self.name, FAIL, detail + ': no steady bottom lock (below %d%% of the ensembles)' % (
                 self.opts['min_lock'] * 100))
-        return Row(self.name, True, PASS, detail)
+        return Row(self.name, PASS, detail)
 
 
 class DepthCheck(Check):
@@ -353,15 +353,15 @@ class DepthCheck(Check):
     def judge(self, msgs, bus):
         valid = [m for m in msgs if m.valid]
         if not valid:
-            return Row(self.name, True, FAIL, '%d readings, none valid (%s)' % (len(msgs), status_of(bus, 'depth')))
+            return Row(self.name, FAIL, '%d readings, none valid (%s)' % (len(msgs), status_of(bus, 'depth')))
         d = statistics.median(m.depth for m in valid)
         volts = statistics.median(m.volts for m in valid)
         surface = self.cfg.get('depth.a', 0)
         detail = '%.2f m (%.3f V; the surface reading depth.a is %.3f V), %d of %d valid' % (
             d, volts, surface if isinstance(surface, float) else 0, len(valid), len(msgs))
         if abs(d) > self.opts['surface_depth']:
-            return Row(self.name, True, FAIL, detail + ': more than %g m from the surface' % self.opts['surface_depth'])
-        return Row(self.name, True, PASS if len(valid) == len(msgs) else WARN, detail)
+            return Row(self.name, FAIL, detail + ': more than %g m from the surface' % self.opts['surface_depth'])
+        return Row(self.name, PASS if len(valid) == len(msgs) else WARN, detail)
 
 
 class AltimeterCheck(Check):
@@ -370,7 +370,7 @@ class AltimeterCheck(Check):
     def judge(self, msgs, bus):
         ok = [m for m in msgs if m.status == auvmsg.altitude_t.STATUS_OK]
         if len(ok) < len(msgs) / 2:
-            return Row(self.name, True, FAIL, '%d of %d readings without an echo or out of range' % (
+            return Row(self.name, FAIL, '%d of %d readings without an echo or out of range' % (
                 len(msgs) - len(ok), len(msgs)))
         alt = statistics.median(m.altitude for m in ok)
         detail = '%.2f m above the floor, %d of %d readings good' % (alt, len(ok), len(msgs))
@@ -380,8 +380,8 @@ class AltimeterCheck(Check):
             floor = statistics.median(depths) + alt
             detail += ', the floor %.2f m deep (depth.bottom %.2f m)' % (floor, bottom)
             if abs(floor - bottom) > self.opts['floor_tolerance']:
-                return Row(self.name, True, WARN, detail + ': not the configured pool?')
-        return Row(self.name, True, PASS, detail)
+                return Row(self.name, WARN, detail + ': not the configured pool?')
+        return Row(self.name, PASS, detail)
 
 
 class AcousticsCheck(Check):
@@ -393,14 +393,14 @@ class AcousticsCheck(Check):
     def decide(self, bus):
         hb = bus.heartbeat(self.process)
         if hb is not None and hb.state != auvmsg.heartbeat_t.STATE_OK and hb.state != auvmsg.heartbeat_t.STATE_STARTING:
-            return Row(self.name, True, FAIL, status_of(bus, self.process))
+            return Row(self.name, FAIL, status_of(bus, self.process))
         msgs = bus.get(self.channel)
         if msgs:
             return self.judge(msgs, bus)
         if hb is not None and self.start is None:
             self.start = hb.utime
         if self.start is not None and bus.bus_time - self.start >= self.opts['acoustics_window'] * 1e6:
-            return Row(self.name, True, WARN, 'no ping heard in %g s (%s): is the pinger on?' % (
+            return Row(self.name, WARN, 'no ping heard in %g s (%s): is the pinger on?' % (
                 self.opts['acoustics_window'], status_of(bus, self.process)))
         return None
 
@@ -411,8 +411,8 @@ class AcousticsCheck(Check):
         m = msgs[0]
         detail = 'ping %d heard, %.0f Hz, %d pairs' % (m.sequence, m.frequency, m.n_pairs)
         if not m.valid:
-            return Row(self.name, True, WARN, detail + ', inconsistent (no direction)')
-        return Row(self.name, True, PASS, detail + ', bearing %.0f deg' % (m.bearing * 180 / 3.141592653589793))
+            return Row(self.name, WARN, detail + ', inconsistent (no direction)')
+        return Row(self.name, PASS, detail + ', bearing %.0f deg' % (m.bearing * 180 / 3.141592653589793))
 
 
 class DacCheck(Check):
@@ -422,11 +422,11 @@ class DacCheck(Check):
         up = [m for m in msgs if m.connected]
         device = self.cfg.get('dac.device', '?')
         if not up:
-            return Row(self.name, True, FAIL, '%s does not answer (%s)' % (device, status_of(bus, self.process)))
+            return Row(self.name, FAIL, '%s does not answer (%s)' % (device, status_of(bus, self.process)))
         last = up[-1]
         detail = '%s answers, %d of %d reads over %.1f s: %d analog inputs, supply %.2f V' % (
             device, len(up), len(msgs), span_s(msgs), last.n, last.supply_voltage)
-        return Row(self.name, True, PASS if len(up) == len(msgs) else WARN, detail)
+        return Row(self.name, PASS if len(up) == len(msgs) else WARN, detail)
 
 
 class ProcessesCheck:
@@ -448,10 +448,10 @@ class ProcessesCheck:
                 else:
                     said.append('%s %s' % (c.heartbeat_name, hb.status or HEARTBEAT_STATES.get(hb.state, hb.state)))
         if gone or silent:
-            return Row(self.name, True, FAIL, '; '.join(
+            return Row(self.name, FAIL, '; '.join(
                 (['exited: ' + ', '.join(gone)] if gone else []) + (['no heartbeat: ' + ', '.join(silent)] if silent
                                                                    else [])))
-        return Row(self.name, True, PASS, ', '.join(said))
+        return Row(self.name, PASS, ', '.join(said))
 
 
 class CameraCheck:
@@ -489,7 +489,7 @@ class CameraCheck:
         return self.judge(frames[0], bus)
 
     def final(self, bus, waited):
-        return self.decide(bus) or Row(self.name, True, FAIL, 'no frame in %.0f s (%s)' % (
+        return self.decide(bus) or Row(self.name, FAIL, 'no frame in %.0f s (%s)' % (
             waited, status_of(bus, self.cam)))
 
     def granted(self):
@@ -505,11 +505,15 @@ class CameraCheck:
         got = 'frame %d, %dx%d %s' % (frame.sequence, frame.width, frame.height, frame.encoding)
         device = self.key('device', '')
         if source == 'sim' or not str(device).startswith('/dev/'):
-            return Row(self.name, True, PASS, '%s (%s: nothing negotiated)' % (
+            return Row(self.name, PASS, '%s (%s: nothing negotiated)' % (
                 got, 'the simulator\'s frames' if source == 'sim' else device))
         fmt, fps = self.granted()
+        if fmt is None and not (self.run_dir / (self.cam + '.log')).exists() and self.cfg.get('launch.' + self.section):
+            # Started on another computer (launch.<key>): its log is there, not in this run directory.
+            return Row(self.name, WARN, '%s; what the driver granted is in %s.log on the computer that runs it '
+                       '(launch.%s)' % (got, self.cam, self.section))
         if fmt is None:
-            return Row(self.name, True, FAIL, '%s, but %s.log says nothing of what the driver granted' % (
+            return Row(self.name, FAIL, '%s, but %s.log says nothing of what the driver granted' % (
                 got, self.cam))
         w, h, pixfmt = int(fmt[0]), int(fmt[1]), fmt[2]
         asked_w, asked_h = int(self.key('width', 0) or 0), int(self.key('height', 0) or 0)
@@ -524,8 +528,8 @@ class CameraCheck:
         detail = '%s: granted %dx%d %s at %s frames a second; %s' % (
             device, w, h, pixfmt, '%g' % fps if fps is not None else '?', got)
         if wrong:
-            return Row(self.name, True, FAIL, detail + ': ' + ', '.join(wrong))
-        return Row(self.name, True, PASS, detail)
+            return Row(self.name, FAIL, detail + ': ' + ', '.join(wrong))
+        return Row(self.name, PASS, detail)
 
 
 # ---------------------------------------------------------------- the run
@@ -568,7 +572,7 @@ def run(sup, startup_error):
         try:
             sup.start_components()
         except startup_error as e:
-            rows.append(Row('processes', True, FAIL, 'the components did not start (status %d): see %s' % (
+            rows.append(Row('processes', FAIL, 'the components did not start (status %d): see %s' % (
                 e.status, sup.run_dir)))
         else:
             cfg = sup.cfg  # with the simulator's devices

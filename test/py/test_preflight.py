@@ -104,9 +104,9 @@ def test_every_key_of_the_vehicles_configurations_is_in_the_reference():
 
 
 def test_the_table_format():
-    rows = [preflight.Row('dvl', True, preflight.FAIL, 'no bottom lock'),
-            preflight.Row('camera front', True, preflight.PASS, 'frame 0'),
-            preflight.Row('clock', False, preflight.WARN, 'not synchronized')]
+    rows = [preflight.Row('dvl', preflight.FAIL, 'no bottom lock'),
+            preflight.Row('camera front', preflight.PASS, 'frame 0'),
+            preflight.Row('clock', preflight.WARN, 'not synchronized')]
     assert preflight.table(rows).splitlines() == [
         'check         result  detail',
         'dvl           FAIL    no bottom lock',
