@@ -77,6 +77,16 @@ def test_the_dvl_without_bottom_lock_fails_the_dvl_check(tmp_path, lcm_url):
         assert rows[name][0] == 'pass', (name, out)
 
 
+def test_a_dac_module_that_does_not_answer_fails_the_dac_check_and_the_depth_behind_it(tmp_path, lcm_url):
+    status, out, _ = run_preflight(tmp_path, lcm_url, 'dac.device="tcp://127.0.0.1:1"', 'devices.frontcam="off"',
+                                   'devices.downcam="off"')
+    rows, _ = rows_of(out)
+    assert status == 1, out
+    assert rows['dac'] == ('FAIL', 'tcp://127.0.0.1:1 does not answer (dac says reconnecting)'), out
+    assert rows['depth'][0] == 'FAIL' and 'none valid' in rows['depth'][1], out
+    assert out.rstrip().splitlines()[-1] == 'preflight: FAILED: dac, depth', out
+
+
 def test_an_unknown_configuration_key_fails_the_configuration_check(tmp_path, lcm_url):
     rows, out = failing(tmp_path, lcm_url, 'configuration', 'frontcam.brightnes=0.5')
     assert 'frontcam.brightnes (did you mean frontcam.brightness?)' in rows['configuration'][1], out
