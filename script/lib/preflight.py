@@ -221,6 +221,8 @@ CHANNELS = {'HEARTBEAT': auvmsg.heartbeat_t, 'DVL': auvmsg.dvl_t, 'ALTIMETER': a
             'DEPTH': auvmsg.depth_t, 'PING': auvmsg.ping_t, 'DAC_IN': auvmsg.dac_in_t,
             'FRAME_FRONT': auvmsg.frame_event_t, 'FRAME_DOWN': auvmsg.frame_event_t}
 
+FRAMES_KEPT = 10  # a camera's check needs its first frame; the rest would only fill memory
+
 
 class Listener:
     """What the bus said since it started, by channel: (message, the run's clock when heard)."""
@@ -252,7 +254,8 @@ class Listener:
         except Exception:  # noqa: BLE001 -- not ours, or damaged: not evidence
             return
         with self.lock:
-            self.messages[channel].append((msg, self.clock()))
+            if not (channel.startswith('FRAME_') and len(self.messages[channel]) >= FRAMES_KEPT):
+                self.messages[channel].append((msg, self.clock()))
             self.bus_time = max(self.bus_time, msg.utime)
 
     def get(self, channel):
@@ -294,8 +297,10 @@ def span_s(msgs):
 def last_window(msgs, window):
     """The messages of the last window seconds of their own time (what a device said once it
     was up, not while it started)."""
+    if not msgs:
+        return msgs
     end = msgs[-1].utime - window * 1e6
-    return [m for m in msgs if m.utime >= end] if msgs else msgs
+    return [m for m in msgs if m.utime >= end]
 
 
 def rate(msgs):
@@ -554,20 +559,40 @@ def device_checks(sup, opts):
     return checks
 
 
+def observe(checks, bus, wait_s, stopping):
+    """Each check's row: as soon as its evidence is in, else after wait_s of wall time with
+    what there is. A check that breaks on what it heard fails, saying so, and the rest go on."""
+    decided = {}
+
+    def attempt(c, how):
+        try:
+            return how(c)
+        except Exception as e:  # noqa: BLE001 -- a check's own fault must not hide the others
+            return Row(c.name, FAIL, 'the check itself failed: %s: %s' % (type(e).__name__, e))
+
+    t0 = time.monotonic()
+    while len(decided) < len(checks) and not stopping() and time.monotonic() - t0 <= wait_s:
+        for c in checks:
+            if c not in decided:
+                r = attempt(c, lambda c: c.decide(bus))
+                if r is not None:
+                    decided[c] = r
+        time.sleep(0.02)
+    waited = time.monotonic() - t0
+    return [decided.get(c) or attempt(c, lambda c: c.final(bus, waited)) for c in checks]
+
+
 def run(sup, startup_error):
     """--preflight: start the components, check, stop; print the table; 0 or 1."""
-    cfg = sup.cfg
-    opts, bad = settings(cfg)
+    opts, bad = settings(sup.cfg)
     epoch = int(sup.env['AUV_EPOCH_US'])
     warp = sup.a.warp
 
     def clock():
         return int(epoch + (time.time() * 1e6 - epoch) * warp)
 
-    rows = [check_configuration(sup.a.config, cfg, bad), check_disk(sup.run_dir, opts['min_free'])]
+    rows = [check_configuration(sup.a.config, sup.cfg, bad), check_disk(sup.run_dir, opts['min_free'])]
     bus = Listener(sup.url, clock)
-    checks, decided = [], {}
-    t_start = time.monotonic()
     try:
         try:
             sup.start_components()
@@ -575,27 +600,13 @@ def run(sup, startup_error):
             rows.append(Row('processes', FAIL, 'the components did not start (status %d): see %s' % (
                 e.status, sup.run_dir)))
         else:
-            cfg = sup.cfg  # with the simulator's devices
-            checks = device_checks(sup, opts)
-            t_start = time.monotonic()
-            while len(decided) < len(checks) and not sup.stopping:
-                if time.monotonic() - t_start > opts['wait']:
-                    break
-                for c in checks:
-                    if c not in decided:
-                        r = c.decide(bus)
-                        if r is not None:
-                            decided[c] = r
-                time.sleep(0.02)
-            waited = time.monotonic() - t_start
-            for c in checks:
-                if c not in decided:
-                    decided[c] = c.final(bus, waited)
+            checks = device_checks(sup, opts)  # on sup.cfg: the run's, with the simulator's devices
+            device_rows = observe(checks, bus, opts['wait'], lambda: sup.stopping)
             rows.append(ProcessesCheck(sup).row(bus))
             for c in checks:
                 if isinstance(c, CameraCheck):
                     c.command(bus, auvmsg.camera_cmd_t.MODE_OFF)
-            rows += [decided[c] for c in checks]
+            rows += device_rows
         rows.append(check_clock(bus.heartbeat_offsets(), warp))
     finally:
         sup.stop()
