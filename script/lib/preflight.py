@@ -12,6 +12,7 @@ the run directory as preflight.txt; the exit status is 0 when every required che
 passed, else 1, naming each that failed."""
 import ctypes
 import difflib
+import math
 import os
 import pathlib
 import re
@@ -40,6 +41,8 @@ SETTINGS = {
 # Sections keyed by the devices section's keys (and the logger, the simulator): docs/config/supervisor.md.
 DEVICE_KEYED = ('launch', 'realtime', 'nice')
 HEARTBEAT_STATES = {0: 'starting', 1: 'ok', 2: 'degraded', 3: 'failed', 4: 'stopping'}
+STATE_NAMES = {getattr(auvmsg.arming_t, n): n.lower() for n in ('DISARMED', 'ARMED', 'COUNTDOWN', 'RUNNING', 'ENDED',
+                                                                'ABORTED', 'KILLED')}
 
 
 class Row:
@@ -219,7 +222,7 @@ def check_clock(heartbeat_offsets, warp):
 # ---------------------------------------------------------------- the bus
 CHANNELS = {'HEARTBEAT': auvmsg.heartbeat_t, 'DVL': auvmsg.dvl_t, 'ALTIMETER': auvmsg.altitude_t,
             'DEPTH': auvmsg.depth_t, 'PING': auvmsg.ping_t, 'DAC_IN': auvmsg.dac_in_t,
-            'FRAME_FRONT': auvmsg.frame_event_t, 'FRAME_DOWN': auvmsg.frame_event_t}
+            'FRAME_FRONT': auvmsg.frame_event_t, 'FRAME_DOWN': auvmsg.frame_event_t, 'ARMING': auvmsg.arming_t}
 
 FRAMES_KEPT = 10  # a camera's check needs its first frame; the rest would only fill memory
 
@@ -429,9 +432,71 @@ class DacCheck(Check):
         if not up:
             return Row(self.name, FAIL, '%s does not answer (%s)' % (device, status_of(bus, self.process)))
         last = up[-1]
-        detail = '%s answers, %d of %d reads over %.1f s: %d analog inputs, supply %.2f V' % (
-            device, len(up), len(msgs), span_s(msgs), last.n, last.supply_voltage)
+        detail = '%s answers, %d of %d reads over %.1f s: %d analog inputs, supply %.2f V, discrete inputs 0x%02x' % (
+            device, len(up), len(msgs), span_s(msgs), last.n, last.supply_voltage, last.digital_in & 0xffff)
         return Row(self.name, PASS if len(up) == len(msgs) else WARN, detail)
+
+
+class ArmingCheck(Check):
+    """The switches, the leak sensor and the battery as the arming process reports them on
+    ARMING (lib/safety decodes the DAC module's inputs, once, for everyone): meaningful only
+    while the module answers, which DAC_IN's `connected` says."""
+    channel, process = 'ARMING', 'arming'
+
+    def judge(self, msgs, bus):
+        start = msgs[0].utime
+        if not any(m.connected for m in bus.get('DAC_IN') if m.utime >= start):
+            return Row(self.name, FAIL, 'unknown: the DAC module does not answer (%s)' % status_of(bus, 'dac'))
+        return self.judge_inputs(msgs, msgs[-1])
+
+    def judge_inputs(self, msgs, last):
+        raise NotImplementedError
+
+
+class SwitchesCheck(ArmingCheck):
+    """The kill and mission switches are states, not faults (the kill pulled is how a vehicle
+    is handled): they must be known (read from the module); a warning when a mission started
+    now would go at once (the mission switch on and the vehicle armed)."""
+    name = 'switches'
+
+    def judge_inputs(self, msgs, last):
+        state = STATE_NAMES.get(last.state, str(last.state))
+        detail = 'kill switch %s, mission switch %s; arming %s (%s)' % (
+            'pulled' if last.kill else 'in', 'on' if last.mission_switch else 'off', state, last.reason)
+        armed = (auvmsg.arming_t.ARMED, auvmsg.arming_t.COUNTDOWN, auvmsg.arming_t.RUNNING)
+        if last.mission_switch and last.state in armed:
+            return Row(self.name, WARN, detail + ': a mission started now counts down and goes at once')
+        return Row(self.name, PASS, detail)
+
+
+class LeakCheck(ArmingCheck):
+    name = 'leak'
+
+    def judge_inputs(self, msgs, last):
+        wet = [m for m in msgs if m.leak]
+        where = 'safety.leak_input DI%d' % int(self.cfg.get('safety.leak_input', 2))
+        if wet:
+            return Row(self.name, FAIL, 'wet (%s) in %d of %d readings: do not dive' % (where, len(wet), len(msgs)))
+        return Row(self.name, PASS, 'dry (%s), %d readings' % (where, len(msgs)))
+
+
+class BatteryCheck(ArmingCheck):
+    name = 'battery'
+
+    def judge_inputs(self, msgs, last):
+        volts = [m.battery_voltage for m in msgs if math.isfinite(m.battery_voltage)]
+        if not volts:
+            return Row(self.name, FAIL, 'not read (safety.battery_channel AI%d)' % int(
+                self.cfg.get('safety.battery_channel', 14)))
+        v = statistics.median(volts)
+        warn, surface = (float(self.cfg.get('safety.' + k, d)) for k, d in (('battery_warn', 14.4),
+                                                                             ('battery_surface', 13.6)))
+        detail = '%.2f V (the warning level %.2f V, surfacing %.2f V)' % (v, warn, surface)
+        if v < surface:
+            return Row(self.name, FAIL, detail + ': below the surfacing level, the vehicle does not arm')
+        if v < warn:
+            return Row(self.name, FAIL, detail + ': below the warning level, charge it before a dive')
+        return Row(self.name, PASS, detail)
 
 
 class ProcessesCheck:
@@ -545,6 +610,8 @@ def device_checks(sup, opts):
     checks = []
     if on.get('dmm32') or on.get('dac'):
         checks.append(DacCheck(cfg, opts))
+    if on.get('arming'):
+        checks += [SwitchesCheck(cfg, opts), LeakCheck(cfg, opts), BatteryCheck(cfg, opts)]
     if on.get('depth'):
         checks.append(DepthCheck(cfg, opts))
     if on.get('dvl'):

@@ -14,7 +14,7 @@ import preflight  # script/lib, on the path from conftest
 
 RUN = os.path.join(ROOT, 'script', 'auv-run')
 ROW = re.compile(r'^(\S(?:.*\S)?)\s{2,}(pass|warn|FAIL)\s{2,}(\S.*)$')
-DEVICE_ROWS = ['processes', 'dac', 'depth', 'dvl', 'altimeter', 'acoustics', 'camera front', 'camera down']
+DEVICE_ROWS = ['processes', 'dac', 'switches', 'leak', 'battery', 'depth', 'dvl', 'altimeter', 'acoustics', 'camera front', 'camera down']
 EVERY_ROW = ['configuration', 'log disk'] + DEVICE_ROWS + ['clock']
 
 
@@ -49,9 +49,13 @@ def test_a_clean_simulated_vehicle_passes_every_check(tmp_path, lcm_url):
     rows, names = rows_of(out)
     assert names == EVERY_ROW, out
     for name in EVERY_ROW:
-        if name != 'clock':  # this computer may have no NTP: a warning, not a failure
+        if name not in ('clock', 'switches'):  # this computer may have no NTP: a warning, not a failure
             assert rows[name][0] == 'pass', (name, out)
     assert re.search(r'bottom lock in \d+', rows['dvl'][1]), out
+    # The simulator's mission switch is on from the start (config/sim.conf): said, not failed.
+    assert rows['switches'][0] == 'warn' and rows['switches'][1].startswith('kill switch in, mission switch on'), out
+    assert rows['leak'][1].startswith('dry'), out
+    assert re.match(r'1[56]\.\d\d V \(the warning level 14\.40 V, surfacing 13\.60 V\)$', rows['battery'][1]), out
     assert 'preflight: every required check passed' in out
     # Kept in the run directory, and nothing left running.
     assert (run_dir / 'preflight.txt').read_text().splitlines()[0].startswith('check ')
@@ -77,6 +81,19 @@ def test_the_dvl_without_bottom_lock_fails_the_dvl_check(tmp_path, lcm_url):
         assert rows[name][0] == 'pass', (name, out)
 
 
+def test_a_leak_fails_the_leak_check(tmp_path, lcm_url):
+    rows, out = failing(tmp_path, lcm_url, 'leak', 'sim.leak_at=0')
+    assert rows['leak'][1].startswith('wet (safety.leak_input DI2)'), out
+    # The arming process's reason; disarmed, a mission would not go: no warning.
+    assert rows['switches'] == ('pass', 'kill switch in, mission switch on; arming disarmed (leak: the vehicle does '
+                                        'not arm)'), out
+
+
+def test_a_low_battery_fails_the_battery_check(tmp_path, lcm_url):
+    rows, out = failing(tmp_path, lcm_url, 'battery', 'sim.battery_start=14')
+    assert rows['battery'][1].endswith(': below the warning level, charge it before a dive'), out
+
+
 def test_a_dac_module_that_does_not_answer_fails_the_dac_check_and_the_depth_behind_it(tmp_path, lcm_url):
     status, out, _ = run_preflight(tmp_path, lcm_url, 'dac.device="tcp://127.0.0.1:1"', 'devices.frontcam="off"',
                                    'devices.downcam="off"')
@@ -84,7 +101,9 @@ def test_a_dac_module_that_does_not_answer_fails_the_dac_check_and_the_depth_beh
     assert status == 1, out
     assert rows['dac'] == ('FAIL', 'tcp://127.0.0.1:1 does not answer (dac says reconnecting)'), out
     assert rows['depth'][0] == 'FAIL' and 'none valid' in rows['depth'][1], out
-    assert out.rstrip().splitlines()[-1] == 'preflight: FAILED: dac, depth', out
+    for name in ('switches', 'leak', 'battery'):  # the arming process's inputs are the module's
+        assert rows[name] == ('FAIL', 'unknown: the DAC module does not answer (dac says reconnecting)'), out
+    assert out.rstrip().splitlines()[-1] == 'preflight: FAILED: dac, switches, leak, battery, depth', out
 
 
 def test_an_unknown_configuration_key_fails_the_configuration_check(tmp_path, lcm_url):
