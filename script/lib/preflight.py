@@ -28,16 +28,10 @@ import auvtools
 
 PASS, WARN, FAIL = 'pass', 'warn', 'FAIL'
 
-# preflight.<key>: (default, what it is) -- docs/config/preflight.md.
-SETTINGS = {
-    'window': (2.0, 's of a sensor\'s own message time it is watched'),
-    'wait': (60.0, 's of wall time for a device\'s first message'),
-    'acoustics_window': (6.0, 's of message time to hear a ping'),
-    'surface_depth': (0.5, 'm: the largest depth read at the surface'),
-    'floor_tolerance': (0.5, 'm: depth + altitude against depth.bottom'),
-    'min_lock': (0.5, 'share of the DVL\'s ensembles with bottom lock'),
-    'min_free': (2.0, 'GB free on the log disk'),
-}
+# preflight.<key>: its default (what each is: docs/config/preflight.md). Seconds of message
+# time but `wait`, the wall-time bound on the wait for evidence.
+SETTINGS = {'window': 2.0, 'wait': 60.0, 'acoustics_window': 6.0, 'surface_depth': 0.5, 'floor_tolerance': 0.5,
+            'min_lock': 0.5, 'min_free': 2.0}
 # Sections keyed by the devices section's keys (and the logger, the simulator): docs/config/supervisor.md.
 DEVICE_KEYED = ('launch', 'realtime', 'nice')
 HEARTBEAT_STATES = {0: 'starting', 1: 'ok', 2: 'degraded', 3: 'failed', 4: 'stopping'}
@@ -139,7 +133,7 @@ def unknown_keys(cfg, known):
 def settings(cfg):
     """preflight.<key> values, with their defaults; a bad one is a configuration error."""
     out, bad = {}, []
-    for k, (default, _) in SETTINGS.items():
+    for k, default in SETTINGS.items():
         v = cfg.get('preflight.' + k, default)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
             bad.append('preflight.%s = %r: expected a positive number' % (k, v))
