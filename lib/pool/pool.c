@@ -106,16 +106,25 @@ bool auv_pool_over_floor(const auv_pool *pool, const double p[2])
            p[1] >= pool->min_corner[1] && p[1] <= pool->min_corner[1] + pool->size[1];
 }
 
-int auv_pool_bin_at(const auv_pool *pool, const double p[2])
+/* Index of the first bin whose rectangle (or its interior, inside the border) contains p. */
+static int bin_within(const auv_pool *pool, const double p[2], bool interior)
 {
     for (size_t i = 0; i < pool->n_bins; i++) {
         const auv_pool_bin *b = &pool->bins[i];
+        double inset = interior ? b->border : 0;
         double dx = p[0] - b->center[0], dy = p[1] - b->center[1];
         double c = cos(b->yaw), s = sin(b->yaw);
         double along = c * dx + s * dy, across = -s * dx + c * dy;
-        if (fabs(along) <= b->length / 2 && fabs(across) <= b->width / 2) return (int)i;
+        if (fabs(along) <= b->length / 2 - inset && fabs(across) <= b->width / 2 - inset) return (int)i;
     }
     return -1;
+}
+
+int auv_pool_bin_at(const auv_pool *pool, const double p[2]) { return bin_within(pool, p, false); }
+
+int auv_pool_bin_interior_at(const auv_pool *pool, const double p[2])
+{
+    return bin_within(pool, p, true);
 }
 
 int auv_pool_nearest_target(const auv_pool *pool, const double p[2], double *distance)

@@ -60,6 +60,8 @@ double auv_pool_floor_z(const auv_pool *pool);
 bool auv_pool_over_floor(const auv_pool *pool, const double p[2]);
 /* Index of the bin whose rectangle contains the world point x, y, or -1. */
 int auv_pool_bin_at(const auv_pool *pool, const double p[2]);
+/* Index of the bin whose dark interior (inside the white border) contains x, y, or -1. */
+int auv_pool_bin_interior_at(const auv_pool *pool, const double p[2]);
 /* Index of the drop target nearest to x, y (-1 when none) and its distance. */
 int auv_pool_nearest_target(const auv_pool *pool, const double p[2], double *distance);
 

@@ -28,6 +28,9 @@ int sim_acoustics_init(sim_acoustics *a, const auv_config *cfg, const auv_pool *
     a->dropout = auv_config_read_real_in(&s, "sim.acoustics_dropout", 0.02, 0, 1);
     a->max_range = auv_config_read_real_in(&s, "sim.acoustics_max_range", 100, 0.1, 10000);
     a->next_ping = auv_config_read_real_in(&s, "sim.pinger_phase", 0.5, 0, 3600);
+    a->multipath = auv_config_read_real_in(&s, "sim.acoustics_multipath", 0, 0, 1);
+    a->jitter = auv_config_read_real_in(&s, "sim.pinger_jitter", 0, 0, 1);
+
     if (auv_config_reader_status(&s, err, errlen)) return -1;
     if (sim_pty_open(&a->pty, "acoustics", err, errlen)) return -1;
     a->noise = sim_noise_new(seed, "acoustics");
@@ -41,17 +44,51 @@ void sim_acoustics_free(sim_acoustics *a)
     a->noise = NULL;
 }
 
-/* Arrival time of the ping at each hydrophone: straight-line distance over the speed of sound. */
-static void arrivals(const sim_acoustics *a, const sim_world *w, double *t)
+void sim_acoustics_image(const auv_pool *pool, int r, double image[3])
+{
+    memcpy(image, pool->pinger, 3 * sizeof *image);
+    const double west = pool->min_corner[0], south = pool->min_corner[1];
+    switch (r) {
+    case SIM_REFLECTOR_SURFACE: image[2] = -image[2]; break;
+    case SIM_REFLECTOR_WEST: image[0] = 2 * west - image[0]; break;
+    case SIM_REFLECTOR_EAST: image[0] = 2 * (west + pool->size[0]) - image[0]; break;
+    case SIM_REFLECTOR_SOUTH: image[1] = 2 * south - image[1]; break;
+    case SIM_REFLECTOR_NORTH: image[1] = 2 * (south + pool->size[1]) - image[1]; break;
+    }
+}
+
+/* Arrival time at each hydrophone of a ping from `source` (the pinger, or its image for a
+ * reflected path): straight-line distance over the speed of sound. */
+static void arrivals(const sim_acoustics *a, const sim_world *w, const double source[3], double *t)
 {
     for (int i = 0; i < a->n; i++) {
         double h[3];
         sim_world_point(w, a->position[i], h);
-        double d = sqrt((h[0] - w->pool.pinger[0]) * (h[0] - w->pool.pinger[0]) +
-                        (h[1] - w->pool.pinger[1]) * (h[1] - w->pool.pinger[1]) +
-                        (h[2] - w->pool.pinger[2]) * (h[2] - w->pool.pinger[2]));
-        t[i] = d / a->speed_of_sound;
+        t[i] = sqrt((h[0] - source[0]) * (h[0] - source[0]) + (h[1] - source[1]) * (h[1] - source[1]) +
+                    (h[2] - source[2]) * (h[2] - source[2])) /
+               a->speed_of_sound;
     }
+}
+
+/* Which reflection a multipath ping took: each plane as likely as its echo is loud, which
+ * falls as 1 / path length (spherical spreading). */
+static int pick_reflector(sim_acoustics *a, const sim_world *w)
+{
+    double weight[SIM_REFLECTORS], total = 0;
+    for (int r = 0; r < SIM_REFLECTORS; r++) {
+        double image[3];
+        sim_acoustics_image(&w->pool, r, image);
+        const double *c = w->body.position;
+        weight[r] = 1 / fmax(0.1, sqrt((c[0] - image[0]) * (c[0] - image[0]) + (c[1] - image[1]) * (c[1] - image[1]) +
+                                       (c[2] - image[2]) * (c[2] - image[2])));
+        total += weight[r];
+    }
+    double u = sim_noise_uniform(a->noise) * total;
+    for (int r = 0; r < SIM_REFLECTORS - 1; r++) {
+        if (u < weight[r]) return r;
+        u -= weight[r];
+    }
+    return SIM_REFLECTORS - 1;
 }
 
 static void fill_packet(const sim_acoustics *a, const double *t, const sim_world *w, acoustics_packet *p)
@@ -73,21 +110,26 @@ static void fill_packet(const sim_acoustics *a, const double *t, const sim_world
 void sim_acoustics_packet(const sim_acoustics *a, const sim_world *w, acoustics_packet *p)
 {
     double t[ACOUSTICS_MAX_HYDROPHONES];
-    arrivals(a, w, t);
+    arrivals(a, w, w->pool.pinger, t);
     fill_packet(a, t, w, p);
 }
 
 void sim_acoustics_update(sim_acoustics *a, const sim_world *w)
 {
     if (w->time + 1e-9 < a->next_ping) return;
-    a->next_ping += w->pool.pinger_period;
+    /* A pinger's period wanders a little; it never runs backwards or doubles up. */
+    a->next_ping += fmax(0.5 * w->pool.pinger_period, w->pool.pinger_period + sim_noise_gauss(a->noise, a->jitter));
     if (a->next_ping < w->time) a->next_ping = w->time + w->pool.pinger_period;
     const double *c = w->body.position, *q = w->pool.pinger;
     double range = sqrt((c[0] - q[0]) * (c[0] - q[0]) + (c[1] - q[1]) * (c[1] - q[1]) + (c[2] - q[2]) * (c[2] - q[2]));
     a->sequence++;
     if (range > a->max_range || sim_noise_chance(a->noise, a->dropout)) return;
-    double t[ACOUSTICS_MAX_HYDROPHONES];
-    arrivals(a, w, t);
+    double source[3], t[ACOUSTICS_MAX_HYDROPHONES];
+    if (sim_noise_chance(a->noise, a->multipath))
+        sim_acoustics_image(&w->pool, pick_reflector(a, w), source);
+    else
+        memcpy(source, w->pool.pinger, sizeof source);
+    arrivals(a, w, source, t);
     for (int i = 0; i < a->n; i++) t[i] += sim_noise_gauss(a->noise, a->timing_noise);
     acoustics_packet p;
     fill_packet(a, t, w, &p);

@@ -1,5 +1,6 @@
 #include "altimeter_device.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -16,6 +17,7 @@ int sim_altimeter_init(sim_altimeter *a, const auv_config *cfg, uint32_t seed, c
     a->spike = auv_config_read_real_in(&s, "sim.altimeter_spike", 0.01, 0, 1);
     a->no_echo = auv_config_read_real_in(&s, "sim.altimeter_no_echo", 0.005, 0, 1);
     a->max_range = auv_config_read_real_in(&s, "sim.altimeter_max_range", 50, 0.1, 999);
+    a->beam_half_angle = auv_config_read_real_in(&s, "sim.altimeter_beam_angle", 0, 0, 60) * M_PI / 360;
     if (auv_config_reader_status(&s, err, errlen)) return -1;
     if (sim_pty_open(&a->pty, "altimeter", err, errlen)) return -1;
     a->noise = sim_noise_new(seed, "altimeter");
@@ -37,12 +39,28 @@ size_t sim_altimeter_format(double range, char *buf, size_t cap)
     return n > 0 && (size_t)n < cap ? (size_t)n : 0;
 }
 
+double sim_altimeter_first_echo(const auv_pool *pool, const double p[3], double beam_half_angle)
+{
+    double range = p[2] - auv_pool_floor_z(pool);
+    if (!(beam_half_angle > 0)) return range;
+    for (int i = 0; i < 2; i++) {
+        double lo = p[i] - pool->min_corner[i], hi = pool->min_corner[i] + pool->size[i] - p[i];
+        double wall = fmax(0, fmin(lo, hi));
+        /* The cone's edge meets the wall at this slant range: shorter than the floor's when
+         * the wall stands closer than range sin(half angle). */
+        range = fmin(range, wall / sin(beam_half_angle));
+    }
+    return range;
+}
+
 void sim_altimeter_update(sim_altimeter *a, const sim_world *w)
 {
     if (w->time + 1e-9 < a->next_time) return;
     a->next_time += a->period;
     if (a->next_time < w->time) a->next_time = w->time + a->period;
-    double range = sim_world_altitude(w, a->offset) + sim_noise_gauss(a->noise, a->noise_sigma);
+    double p[3];
+    sim_world_point(w, a->offset, p);
+    double range = sim_altimeter_first_echo(&w->pool, p, a->beam_half_angle) + sim_noise_gauss(a->noise, a->noise_sigma);
     if (sim_noise_chance(a->noise, a->spike)) range *= 0.3 + 1.4 * sim_noise_uniform(a->noise);
     if (range > a->max_range || sim_noise_chance(a->noise, a->no_echo)) range = 0;
     char line[32];

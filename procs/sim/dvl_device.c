@@ -42,6 +42,9 @@ int sim_dvl_init(sim_dvl *d, const auv_config *cfg, uint32_t seed, char *err, si
     d->beam_dropout = auv_config_read_real_in(&s, "sim.dvl_beam_dropout", 0.02, 0, 1);
     d->min_range = auv_config_read_real_in(&s, "sim.dvl_min_range", 0.5, 0, 1000);
     d->max_range = auv_config_read_real_in(&s, "sim.dvl_max_range", 30, 0, 1000);
+    d->weak_loss = auv_config_read_real_in(&s, "sim.dvl_weak_beam_loss", 0, 0, 1);
+    d->weak_outlier = auv_config_read_real_in(&s, "sim.dvl_weak_beam_outlier", 0, 0, 1);
+    d->tilt_limit = auv_config_read_real_in(&s, "sim.dvl_tilt_limit", 90, 0, 90) * M_PI / 180;
     if (auv_config_reader_status(&s, err, errlen)) return -1;
     if (sim_pty_open(&d->pty, "dvl", err, errlen)) return -1;
     d->noise = sim_noise_new(seed, "dvl");
@@ -94,6 +97,16 @@ void sim_dvl_on_input(sim_dvl *d)
  * axis clockwise from north, and north lies at the world angle zero_heading,
  * so compass = zero_heading - (heading + angle_to_forward): the inverse of
  * lib/nav's heading = zero_heading - angle_to_forward - compass. */
+/* A world-frame vector (x east, y north, z up) into the frame whose forward axis points
+ * at the world angle fwd: starboard, forward, up. */
+static void to_frame(double fwd, const double world[3], double out[3])
+{
+    double c = cos(fwd), s = sin(fwd);
+    out[0] = s * world[0] - c * world[1];
+    out[1] = c * world[0] + s * world[1];
+    out[2] = world[2];
+}
+
 void sim_dvl_measure(const sim_dvl *d, const sim_world *w, int coord, double velocity[3], double *heading_deg)
 {
     double v[3];
@@ -107,11 +120,62 @@ void sim_dvl_measure(const sim_dvl *d, const sim_world *w, int coord, double vel
     }
     /* Earth: east and north, north at zero_heading. Instrument and ship (heading
      * alignment 0, no tilt): starboard and forward of the instrument. Z up. */
-    double fwd = coord == PD0_COORD_EARTH ? d->zero_heading : yaw;
-    double c = cos(fwd), s = sin(fwd);
-    velocity[0] = s * b[0] - c * b[1];
-    velocity[1] = c * b[0] + s * b[1];
-    velocity[2] = b[2];
+    to_frame(coord == PD0_COORD_EARTH ? d->zero_heading : yaw, b, velocity);
+}
+
+/* The Janus beams' horizontal directions, instrument frame (X starboard, Y forward):
+ * beam 1 starboard, 2 port, 3 forward, 4 aft; and which way the hull's pitch (bow up)
+ * and roll (starboard down) tilt each further from the vertical. */
+static const double BEAM_DIRECTION[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+static const double BEAM_TILT[4][2] = {{0, -1}, {0, 1}, {1, 0}, {-1, 0}}; /* per pitch, per roll */
+
+enum { BEAM_GOOD, BEAM_LOST, BEAM_OUTLIER };
+
+/* Each beam's fate this ensemble: weak where its footprint is on a bin's dark interior or
+ * the hull tilts it past the limit, and a weak one may be lost or give an outlier.
+ * Returns how many are lost. Nothing is drawn when weak beams cannot fail (the kind pool). */
+static int beam_faults(sim_dvl *d, const sim_world *w, double altitude, int fate[4])
+{
+    int lost = 0;
+    for (int i = 0; i < 4; i++) fate[i] = BEAM_GOOD;
+    if (d->weak_loss <= 0 && d->weak_outlier <= 0) return 0;
+    double p[3];
+    sim_world_point(w, d->offset, p);
+    double yaw = w->body.heading + d->angle_to_forward, c = cos(yaw), s = sin(yaw);
+    double alpha = d->beam_angle_deg * M_PI / 180;
+    for (int i = 0; i < 4; i++) {
+        double tilt = BEAM_TILT[i][0] * w->sway[0] + BEAM_TILT[i][1] * w->sway[1];
+        double incidence = alpha + tilt, reach = altitude * tan(fmin(incidence, 1.5));
+        /* starboard is (s, -c), forward (c, s) in the world */
+        double foot[2] = {p[0] + reach * (BEAM_DIRECTION[i][0] * s + BEAM_DIRECTION[i][1] * c),
+                          p[1] + reach * (-BEAM_DIRECTION[i][0] * c + BEAM_DIRECTION[i][1] * s)};
+        bool weak = tilt > d->tilt_limit || auv_pool_bin_interior_at(&w->pool, foot) >= 0;
+        if (!weak) continue;
+        if (sim_noise_chance(d->noise, d->weak_loss)) {
+            fate[i] = BEAM_LOST;
+            lost++;
+        } else if (sim_noise_chance(d->noise, d->weak_outlier)) {
+            fate[i] = BEAM_OUTLIER;
+        }
+    }
+    return lost;
+}
+
+/* An outlier beam: its return came off something else (the bin's inside, a side lobe),
+ * so the solution is off along that beam, by 0.1 to 0.5 m/s either way, and the four
+ * beams no longer agree (the error velocity shows half of it). */
+static void add_outlier(sim_dvl *d, const sim_world *w, int beam, pd0_encode_input *e)
+{
+    double error = (0.1 + 0.4 * sim_noise_uniform(d->noise)) * (sim_noise_chance(d->noise, 0.5) ? 1 : -1);
+    double yaw = w->body.heading + d->angle_to_forward, c = cos(yaw), s = sin(yaw);
+    double world[3] = {error * (BEAM_DIRECTION[beam][0] * s + BEAM_DIRECTION[beam][1] * c),
+                       error * (-BEAM_DIRECTION[beam][0] * c + BEAM_DIRECTION[beam][1] * s), 0};
+    double v[3];
+    to_frame(d->coord == PD0_COORD_EARTH ? d->zero_heading : yaw, world, v);
+    for (int i = 0; i < 3; i++) e->bt_velocity[i] += v[i];
+    e->bt_velocity[3] += error / 2;
+    e->bt_range[beam] *= 0.7 + 0.6 * sim_noise_uniform(d->noise);
+    d->outliers++;
 }
 
 void sim_dvl_update(sim_dvl *d, const sim_world *w, int64_t utime)
@@ -130,8 +194,8 @@ void sim_dvl_update(sim_dvl *d, const sim_world *w, int64_t utime)
     double velocity[3], heading;
     sim_dvl_measure(d, w, d->coord, velocity, &heading);
     e.heading_deg = heading + sim_noise_gauss(d->noise, d->heading_noise * 180.0 / M_PI);
-    e.pitch_deg = sim_noise_gauss(d->noise, 0.05);
-    e.roll_deg = sim_noise_gauss(d->noise, 0.05);
+    e.pitch_deg = w->sway[0] * 180 / M_PI + sim_noise_gauss(d->noise, 0.05);
+    e.roll_deg = w->sway[1] * 180 / M_PI + sim_noise_gauss(d->noise, 0.05);
     e.temperature_c = 24.0 + sim_noise_gauss(d->noise, 0.02);
     e.salinity_ppt = 0;
     e.sound_speed = w->pool.sound_speed;
@@ -153,6 +217,8 @@ void sim_dvl_update(sim_dvl *d, const sim_world *w, int64_t utime)
     double altitude = sim_world_altitude(w, d->offset);
     bool lock = altitude >= d->min_range && altitude <= d->max_range && !sim_noise_chance(d->noise, d->dropout);
     if (w->time < d->no_lock_until) lock = false;
+    int fate[4];
+    if (lock && beam_faults(d, w, altitude, fate) >= 2) lock = false; /* no solution from two beams */
     if (lock) {
         for (int i = 0; i < 3; i++) {
             e.bt_velocity[i] = velocity[i] + sim_noise_gauss(d->noise, d->velocity_noise);
@@ -161,7 +227,11 @@ void sim_dvl_update(sim_dvl *d, const sim_world *w, int64_t utime)
         e.bt_velocity[3] = sim_noise_gauss(d->noise, d->velocity_noise);
         e.bt_valid[3] = true;
         int lost = sim_noise_chance(d->noise, d->beam_dropout) ? (int)(sim_noise_uniform(d->noise) * 4) : -1;
+        for (int i = 0; i < 4; i++)
+            if (fate[i] == BEAM_LOST) lost = i;
         for (int i = 0; i < 4; i++) e.bt_range[i] = i == lost ? 0 : altitude + sim_noise_gauss(d->noise, d->range_noise);
+        for (int i = 0; i < 4; i++)
+            if (fate[i] == BEAM_OUTLIER && i != lost) add_outlier(d, w, i, &e);
         if (lost >= 0) e.bt_valid[3] = false; /* a 3-beam solution has no error velocity */
     } else {
         d->lost_lock++;

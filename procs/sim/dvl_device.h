@@ -2,7 +2,9 @@
  * start-pinging command (CS), then sends a PD0 ensemble every 1/rate seconds
  * of simulated time: bottom track from the true velocity of the point where it
  * is mounted and its height over the floor, in the configured frame, with
- * noise and dropouts (docs/simulator.md). */
+ * noise and dropouts (docs/simulator.md). A beam whose footprint falls on a bin's
+ * dark interior, or that the hull's pitch or roll tilts past a limit, is weak:
+ * it may lose its return (two lost: no bottom lock) or give an outlier. */
 #ifndef AUV_SIM_DVL_DEVICE_H
 #define AUV_SIM_DVL_DEVICE_H
 
@@ -33,9 +35,12 @@ typedef struct {
     double dropout;            /* probability of an ensemble without bottom lock */
     double beam_dropout;       /* probability a beam finds no bottom (a 3-beam solution) */
     double min_range, max_range; /* m: bottom lock only between these altitudes */
+    double weak_loss;          /* probability a weak beam loses its return */
+    double weak_outlier;       /* probability a weak beam (that kept its return) gives an outlier */
+    double tilt_limit;         /* rad: a beam tilted further from its own angle than this is weak */
     double no_lock_until;      /* fault injection: no bottom lock before this simulated time */
     sim_noise *noise;
-    uint64_t sent, lost_lock, commands;
+    uint64_t sent, lost_lock, commands, outliers;
     /* FNV-1a of every ensemble's measurements (attitude, bottom track), not of its bytes,
      * which carry the clock time: the same seed gives the same digest. */
     uint64_t digest;

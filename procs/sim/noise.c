@@ -45,3 +45,9 @@ double sim_noise_gauss(sim_noise *n, double sigma)
     n->has_spare = true;
     return sigma * r * cos(2 * M_PI * u2);
 }
+
+void sim_noise_markov_step(sim_noise *n, double *x, int count, double sigma, double tau, double h)
+{
+    double a = exp(-h / tau), b = sigma * sqrt(1 - a * a);
+    for (int i = 0; i < count; i++) x[i] = x[i] * a + (b > 0 ? sim_noise_gauss(n, b) : 0);
+}

@@ -17,5 +17,9 @@ double sim_noise_gauss(sim_noise *n, double sigma);
 double sim_noise_uniform(sim_noise *n);
 /* true with probability p. */
 bool sim_noise_chance(sim_noise *n, double p);
+/* One step of h seconds of n first-order Gauss-Markov processes x (spread sigma, time
+ * constant tau), exact for the step: x' = x e^(-h/tau) + sigma sqrt(1 - e^(-2h/tau)) w,
+ * so the spread stays sigma. No draw when sigma is 0. */
+void sim_noise_markov_step(sim_noise *n, double *x, int count, double sigma, double tau, double h);
 
 #endif

@@ -47,13 +47,20 @@ int sim_world_load(sim_world *w, const auv_config *cfg, uint32_t seed, char *err
     /* The gust starts from its own stationary spread, not from still water. */
     for (int i = 0; i < 3; i++) w->gust[i] = sim_noise_gauss(w->current_noise, w->current_gust);
     for (int i = 0; i < 3; i++) w->body.current[i] = w->current_mean[i] + w->gust[i];
+    /* The hull's rocking: the dynamics are level (four degrees of freedom); the devices that
+     * see attitude (the DVL's beams and tilt sensors) see this. */
+    w->sway_sigma = auv_config_read_real_in(&s, "sim.hull_sway", 0, 0, 30) * M_PI / 180;
+    w->sway_tau = auv_config_read_real_in(&s, "sim.hull_sway_tau", 3, 0.1, 1e6);
+    w->sway_noise = sim_noise_new(seed, "hull sway");
+    for (int i = 0; i < 2; i++) w->sway[i] = sim_noise_gauss(w->sway_noise, w->sway_sigma);
     return auv_config_reader_status(&s, err, errlen);
 }
 
 void sim_world_free(sim_world *w)
 {
     sim_noise_free(w->current_noise);
-    w->current_noise = NULL;
+    sim_noise_free(w->sway_noise);
+    w->current_noise = w->sway_noise = NULL;
 }
 
 void sim_world_set_outputs(sim_world *w, const double *volts_by_channel, size_t n_channels)
@@ -74,15 +81,11 @@ void sim_world_thrusters_dead(sim_world *w)
     memset(w->wrench, 0, sizeof w->wrench);
 }
 
-/* The water's gust, one step of a first-order Gauss-Markov process (exact for the step):
- * g' = g e^(-h/tau) + sigma sqrt(1 - e^(-2h/tau)) n, whose spread stays sigma. */
+/* The water's gust, one step of a first-order Gauss-Markov process. */
 static void step_current(sim_world *w, double h)
 {
-    double a = exp(-h / w->current_tau), b = w->current_gust * sqrt(1 - a * a);
-    for (int i = 0; i < 3; i++) {
-        w->gust[i] = w->gust[i] * a + (b > 0 ? sim_noise_gauss(w->current_noise, b) : 0);
-        w->body.current[i] = w->current_mean[i] + w->gust[i];
-    }
+    sim_noise_markov_step(w->current_noise, w->gust, 3, w->current_gust, w->current_tau, h);
+    for (int i = 0; i < 3; i++) w->body.current[i] = w->current_mean[i] + w->gust[i];
 }
 
 /* The thrusters spin up and down toward what they are asked, first order. */
@@ -118,6 +121,7 @@ void sim_world_step(sim_world *w)
 {
     double h = w->dynamics.step;
     step_current(w, h);
+    sim_noise_markov_step(w->sway_noise, w->sway, 2, w->sway_sigma, w->sway_tau, h);
     step_thrusters(w, h);
     auv_dynamics_step(&w->dynamics, &w->body, w->wrench, h);
     /* The floor and the walls stop the vehicle, as they would. */

@@ -39,6 +39,11 @@ typedef struct {
     double current_tau;                   /* s, its time constant */
     double gust[3];                       /* the gust now */
     sim_noise *current_noise;
+    /* the hull's pitch and roll (rad, bow up and starboard down positive): a Gauss-Markov
+     * rocking the level dynamics do not have, for the devices that see attitude */
+    double sway[2];
+    double sway_sigma, sway_tau;          /* rad, s */
+    sim_noise *sway_noise;
     /* the thrusters: first-order spin-up and a dead band */
     double thruster_tau;                  /* s, 0: at once */
     double thruster_dead_band;            /* N: asked for less than this, a thruster does not turn */

@@ -213,3 +213,69 @@ def test_the_dvl_process_recovers_heading_and_velocity_in_every_frame(coord, bin
         assert abs(dh) < math.radians(1.5), (s.heading, t.heading)
         assert s.velocity[0] == pytest.approx(t.velocity[0], abs=0.03)
         assert s.velocity[1] == pytest.approx(t.velocity[1], abs=0.03)
+
+
+# A bin under the forward beam: the vehicle 1 m deep at heading 0 with the DVL at its centre,
+# aligned with it, so beam 3 (forward) meets the floor 3.58 tan(20 deg) = 1.30 m ahead, on the
+# bin's dark interior (0.75 m by 0.45 m inside the border).
+OVER_A_BIN = ['dvl.angle_to_forward=0', 'dvl.offset_from_center=[0,0,0]', 'sim.start_position=[2,1,-1]',
+              'pool.bins={[3.3, 1, 0]}', 'sim.dvl_dropout=0', 'sim.dvl_beam_dropout=0']
+
+
+def dvl_capture(bin_path, run_dir, proc_env, sets, seconds, warp=None):
+    with Sim(bin_path('sim'), run_dir, proc_env, sets=sets, warp=warp) as sim:
+        fd = open_raw(sim.devices['dvl.device'])
+        try:
+            os.write(fd, b'CS\r')
+            data = read_for(fd, seconds)
+        finally:
+            os.close(fd)
+    return decode_pd0(data)
+
+
+def test_a_beam_over_a_bins_dark_interior_loses_its_return(bin_path, run_dir, proc_env):
+    ens = dvl_capture(bin_path, run_dir, proc_env, OVER_A_BIN + ['sim.dvl_weak_beam_loss=1'], 1.5)
+    assert len(ens) >= 8
+    for e in ens:
+        # Beam 3 has no range; the other three still give a solution, without error velocity.
+        assert e['bt_range'][2] == 0 and all(r > 3 for i, r in enumerate(e['bt_range']) if i != 2), e
+        assert e['bt_velocity'][0] is not None and e['bt_velocity'][3] is None, e
+    # Away from the bin, the same beam is heard.
+    clear = dvl_capture(bin_path, run_dir, proc_env, OVER_A_BIN + ['sim.dvl_weak_beam_loss=1', 'pool.bins={}'], 1.0)
+    assert clear and all(all(r > 3 for r in e['bt_range']) and e['bt_velocity'][3] is not None for e in clear)
+
+
+def test_a_beam_over_a_bin_gives_outliers(bin_path, run_dir, proc_env):
+    ens = dvl_capture(bin_path, run_dir, proc_env, OVER_A_BIN + ['sim.dvl_weak_beam_outlier=1'], 1.5)
+    assert len(ens) >= 8
+    for e in ens:
+        starboard, forward, _, error = e['bt_velocity']
+        # The vehicle barely moves: the solution is off by 0.1 to 0.5 m/s along the forward
+        # beam, and the beams disagree (the error velocity).
+        assert 0.09 < abs(forward) < 0.52 and abs(starboard) < 0.03, e
+        assert abs(error) > 0.04, e
+
+
+def test_steep_pitch_or_roll_loses_the_beam_tilted_away(bin_path, run_dir, proc_env):
+    sets = OVER_A_BIN + ['pool.bins={}', 'sim.hull_sway=8', 'sim.hull_sway_tau=1', 'sim.dvl_tilt_limit=6',
+                         'sim.dvl_weak_beam_loss=1']
+    ens = dvl_capture(bin_path, run_dir, proc_env, sets, 2.0, warp=10)
+    assert len(ens) > 100
+    # Which beam a tilt takes further from the vertical: bow up the forward one (3), bow down
+    # the aft (4), starboard down the port one (2), starboard up the starboard one (1).
+    seen = {'level': 0, 'one lost': 0, 'no lock': 0}
+    for e in ens:
+        p, r = e['pitch'], e['roll']
+        if max(abs(p), abs(r)) < 5.5:
+            assert all(x > 3 for x in e['bt_range']), e
+            seen['level'] += 1
+            continue
+        if min(abs(p), abs(r)) < 5.5 and max(abs(p), abs(r)) > 6.5:
+            beam = (2 if p > 0 else 3) if abs(p) > 6.5 else (1 if r > 0 else 0)
+            assert e['bt_range'][beam] == 0 and e['bt_velocity'][3] is None, e
+            assert all(x > 3 for i, x in enumerate(e['bt_range']) if i != beam), e
+            seen['one lost'] += 1
+        elif min(abs(p), abs(r)) > 6.5:
+            assert e['bt_range'] == [0, 0, 0, 0] and e['bt_velocity'][0] is None, e  # two beams: no lock
+            seen['no lock'] += 1
+    assert all(seen.values()), seen

@@ -181,3 +181,107 @@ def test_the_acoustics_process_finds_the_pinger_from_the_simulated_packets(bin_p
         world = (c * u[0] - s * u[1], s * u[0] + c * u[1], u[2])
         cos_angle = sum(a * b / norm for a, b in zip(world, want))
         assert cos_angle > math.cos(math.radians(5)), (list(u), want)
+
+
+def test_altimeter_hears_a_wall_within_its_cone_first(bin_path, run_dir, proc_env):
+    """0.15 m from the west wall, 1 m deep: a 10-degree cone meets the wall at 0.15 / sin(5 deg)
+    = 1.72 m, before the floor 3.48 m below; a thin beam (the default) hears the floor."""
+    def median_range(*sets):
+        with Sim(bin_path('sim'), run_dir, proc_env, sets=['sim.start_position=[-4.85,0,-1]', 'sim.altimeter_spike=0',
+                                                            'sim.altimeter_no_echo=0'] + list(sets)) as sim:
+            fd = open_raw(sim.devices['altimeter.device'])
+            try:
+                data = read_for(fd, 1.0)
+            finally:
+                os.close(fd)
+        values = sorted(float(LINE.match(x).group(1)) for x in data.split(b'\n')[:-1])
+        assert len(values) >= 8
+        return values[len(values) // 2]
+
+    assert median_range('sim.altimeter_beam_angle=10') == pytest.approx(0.15 / math.sin(math.radians(5)), abs=0.05)
+    assert median_range() == pytest.approx(4.58 - 1.1, abs=0.1)
+
+
+POOL_WEST, POOL_EAST, POOL_SOUTH, POOL_NORTH = -5, 20, -5, 10  # config/sim.conf's pool
+
+
+def pinger_images(p):
+    """The pinger and its images in the surface and the four walls (image sources)."""
+    x, y, z = p
+    return {'direct': p, 'surface': (x, y, -z), 'west': (2 * POOL_WEST - x, y, z), 'east': (2 * POOL_EAST - x, y, z),
+            'south': (x, 2 * POOL_SOUTH - y, z), 'north': (x, 2 * POOL_NORTH - y, z)}
+
+
+def timed_packets(sim, truth, seconds):
+    """(packet, the latest SIM_TRUTH when it was read) for every packet read within seconds."""
+    import time
+    fd = open_raw(sim.devices['acoustics.device'])
+    out, buf = [], b''
+    try:
+        read_for(fd, 0.2)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            buf += read_for(fd, 0.01)
+            packets = decode_packets(buf)
+            if packets:
+                t = truth.latest()
+                out += [(p, t) for p in packets]
+                buf = b''
+    finally:
+        os.close(fd)
+    return out
+
+
+def test_multipath_pings_carry_the_time_differences_of_a_reflected_path(bin_path, run_dir, proc_env, lcm_url):
+    pinger = (12, 6, -4)
+    sets = ['sim.start_position=[2,1,-1.5]', 'sim.start_heading=1.0', 'pool.pinger=[12,6,-4]',
+            'pool.pinger_period=0.1', 'sim.pinger_phase=0.1', 'sim.acoustics_dropout=0', 'sim.acoustics_noise=1e-8',
+            'sim.acoustics_multipath=0.5',
+            'acoustics.hydrophones={%s}' % ', '.join('[%g, %g, %g]' % h for h in HYDROPHONES),
+            'acoustics.speed_of_sound=1500']
+    with Sim(bin_path('sim'), run_dir, proc_env, sets=sets) as sim:
+        truth = Truth(lcm_url)
+        got = timed_packets(sim, truth, 3.0)
+        truth.close()
+    assert len(got) >= 20
+    paths = []
+    for p, t in got:
+        c, s = math.cos(t.heading), math.sin(t.heading)
+        where = [(t.position[0] + c * h[0] - s * h[1], t.position[1] + s * h[0] + c * h[1], t.position[2] + h[2])
+                 for h in HYDROPHONES]
+        # Every pair's difference from each candidate source, the worst pair counting.
+        misfit = {name: max(abs(d - (math.dist(where[b], src) - math.dist(where[a], src)) / 1500.0)
+                            for (a, b), d in p['tdoa'].items())
+                  for name, src in pinger_images(pinger).items()}
+        best = min(misfit, key=misfit.get)
+        # The vehicle moves a little between the truth and the ping: 3 us of slack, while the
+        # paths here differ by more than 8 us.
+        assert misfit[best] < 3e-6, misfit
+        paths.append(best)
+    direct = paths.count('direct')
+    assert 0.25 * len(paths) < direct < 0.75 * len(paths), paths
+    assert len(set(paths) - {'direct'}) >= 2, paths  # more than one reflector answered
+
+
+def test_the_pinger_period_jitters_as_configured(bin_path, run_dir, proc_env, lcm_url):
+    """Intervals between pings in simulated time (the SIM_TRUTH when each packet was read,
+    50 a second): about the period with the configured spread, and steady without jitter."""
+    def intervals(*sets):
+        with Sim(bin_path('sim'), run_dir, proc_env, warp=2,
+                 sets=['pool.pinger_period=0.5', 'sim.acoustics_dropout=0'] + list(sets)) as sim:
+            truth = Truth(lcm_url)
+            got = timed_packets(sim, truth, 6.0)
+            truth.close()
+        seqs = [p['sequence'] for p, _ in got]
+        assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+        times = [t.utime * 1e-6 for _, t in got]
+        return [b - a for a, b in zip(times, times[1:])]
+
+    def mean_and_spread(x):
+        m = sum(x) / len(x)
+        return m, math.sqrt(sum((v - m) ** 2 for v in x) / (len(x) - 1))
+
+    mean, spread = mean_and_spread(intervals('sim.pinger_jitter=0.1'))
+    assert mean == pytest.approx(0.5, abs=0.06) and 0.06 < spread < 0.16, (mean, spread)
+    mean, spread = mean_and_spread(intervals())
+    assert mean == pytest.approx(0.5, abs=0.03) and spread < 0.04, (mean, spread)

@@ -44,6 +44,13 @@ def test_worlds_are_drawn_from_the_ranges_and_named_for_good():
     assert {len(w['bins']) for w in worlds} == {1, 2}
     yaws = [b[2] for w in worlds for b in w['bins']]
     assert min(yaws) < -2.5 and max(yaws) > 2.5
+    # The kind pool has none of the sensors' harder faults; the hard pool's section draws them.
+    assert all(w[k] == 0 for w in worlds for k in sw.SENSOR_FAULTS)
+    hard = sw.ranges_from({'sweep.acoustics_multipath': [0.05, 0.25], 'sweep.hull_sway': [1, 4]})
+    hw = sw.draw_world(3, 17, hard)
+    assert 0.05 <= hw['acoustics_multipath'] <= 0.25 and 1 <= hw['hull_sway'] <= 4
+    assert hw['bins'] == worlds[17]['bins']  # drawn after the rest: the same bins and pinger
+    assert 'sim.acoustics_multipath=%r' % hw['acoustics_multipath'] in sw.overrides(hw)
     # A configuration's sweep section narrows a range; a bad one is named.
     narrowed = sw.ranges_from({'sweep.bin_x': [4, 4.5], 'pool.depth': 4})
     assert all(4 <= b[0] <= 4.5 for i in range(50) for b in sw.draw_world(1, i, narrowed)['bins'])
