@@ -119,12 +119,70 @@ static void goto_describe(const void *s, char *buf, size_t len)
 }
 
 /* ---- DropOnBin(seconds): with the down camera, centre over the nearest bin the
- * camera process reports, drop a marker on it, and leave. */
-typedef struct { double seconds, start, centred_since, dropped, depth; } drop_on_bin;
+ * camera process reports, drop a marker on it, and leave.
+ * A detection near the image's edge places the bin worst (the camera's model is least
+ * true there, and the bin may be cut off): the vehicle goes only halfway toward it, and
+ * nearer the bin comes to the middle of the view and is placed better. A bin lost from
+ * view for RECENTRE_AFTER_S (the estimate was off and the vehicle went past it, or the
+ * water carried it away) is looked for again: over its last estimate, then (still not in
+ * view after as long again) from where the vehicle last saw it, and so on by turns. */
+#define EDGE_SHARE 0.3      /* a detection's centre farther than this share of the image from its middle */
+#define RECENTRE_AFTER_S 3.0
+typedef struct {
+    double seconds, start, centred_since, dropped, depth;
+    double seen_t, seen_at[2]; /* when a bin was last seen, and where the vehicle was then */
+    double bin_at[2];          /* the last estimate of the bin */
+    double recentred_t;        /* when the last re-centring began (< 0: none since the bin was seen) */
+    double recentres;
+} drop_on_bin;
 
 static int drop_make(auv_vm *vm, void *s, const auv_value *a)
 {
     return arg_real(vm, "DropOnBin", a, 0, &((drop_on_bin *)s)->seconds);
+}
+
+static const auv_detection_t *best_bin(const auv_frame_event_t *f)
+{
+    const auv_detection_t *best = NULL;
+    for (int i = 0; f && i < f->n_detections; i++) {
+        const auv_detection_t *b = &f->detections[i];
+        if (!strcmp(b->kind, "bin") && b->has_position && (!best || b->score > best->score)) best = b;
+    }
+    return best;
+}
+
+static void drop_on_frame(mission *m, drop_on_bin *d, double t, const auv_frame_event_t *f)
+{
+    const auv_detection_t *best = best_bin(f);
+    if (!best) return;
+    const double *pos = best->position_world, *at = m->robot.position;
+    d->seen_t = t;
+    d->seen_at[0] = at[0];
+    d->seen_at[1] = at[1];
+    d->bin_at[0] = pos[0];
+    d->bin_at[1] = pos[1];
+    d->recentred_t = -1;
+    double dx = pos[0] - at[0], dy = pos[1] - at[1];
+    bool edge = f->width > 0 && f->height > 0 &&
+                (fabs(best->center_px[0] / f->width - 0.5) > EDGE_SHARE || fabs(best->center_px[1] / f->height - 0.5) > EDGE_SHARE);
+    double share = edge ? 0.5 : 1;
+    double target[3] = {at[0] + share * dx, at[1] + share * dy, -d->depth};
+    vehicle_set_waypoint(m, target, m->robot.heading);
+    if (!edge && sqrt(dx * dx + dy * dy) < 0.1) {
+        if (d->centred_since < 0) d->centred_since = t;
+        if (t - d->centred_since > 1.0) {
+            vehicle_drop(m);
+            d->dropped = 1;
+            char why[80];
+            if (d->recentres > 0)
+                snprintf(why, sizeof why, "done: dropped on a bin (re-centred %g times)", d->recentres);
+            else
+                snprintf(why, sizeof why, "done: dropped on a bin");
+            vehicle_leave(m, why);
+        }
+    } else {
+        d->centred_since = -1;
+    }
 }
 
 static void drop_event(mission *m, void *s, event_kind ev, double t, const auv_value *extra)
@@ -133,32 +191,28 @@ static void drop_event(mission *m, void *s, event_kind ev, double t, const auv_v
     if (ev == EV_ENTER) {
         d->start = t;
         d->centred_since = -1;
+        d->seen_t = -1;
+        d->recentred_t = -1;
         d->depth = m->robot.depth;
         vehicle_camera(m, "down", 1);
     } else if (ev == EV_FRAME && !d->dropped) {
-        const auv_frame_event_t *f = vehicle_frame_of(m, extra[1]);
-        const auv_detection_t *best = NULL;
-        for (int i = 0; f && i < f->n_detections; i++) {
-            const auv_detection_t *b = &f->detections[i];
-            if (!strcmp(b->kind, "bin") && b->has_position && (!best || b->score > best->score)) best = b;
-        }
-        if (!best) return;
-        const double *pos = best->position_world;
-        double target[3] = {pos[0], pos[1], -d->depth};
-        double dx = target[0] - m->robot.position[0], dy = target[1] - m->robot.position[1];
-        vehicle_set_waypoint(m, target, m->robot.heading);
-        if (sqrt(dx * dx + dy * dy) < 0.1) {
-            if (d->centred_since < 0) d->centred_since = t;
-            if (t - d->centred_since > 1.0) {
-                vehicle_drop(m);
-                d->dropped = 1;
-                vehicle_leave(m, "done: dropped on a bin");
-            }
-        } else {
-            d->centred_since = -1;
-        }
+        drop_on_frame(m, d, t, vehicle_frame_of(m, extra[1]));
     } else if (ev == EV_THINK && t - d->start > d->seconds) {
         vehicle_leave(m, "timed out: no bin centred");
+    } else if (ev == EV_THINK && !d->dropped && d->seen_t >= 0 &&
+               t - (d->recentred_t >= 0 ? d->recentred_t : d->seen_t) > RECENTRE_AFTER_S) {
+        bool over_it = d->recentred_t < 0 || (int)d->recentres % 2 == 0;
+        const double *where = over_it ? d->bin_at : d->seen_at;
+        double back[3] = {where[0], where[1], -d->depth};
+        vehicle_set_waypoint(m, back, m->robot.heading);
+        d->recentred_t = t;
+        d->recentres++;
+        d->centred_since = -1;
+        char text[96];
+        snprintf(text, sizeof text, "bin out of view: to [%.2f, %.2f], %s", back[0], back[1],
+                 over_it ? "its last estimate" : "where it was seen from");
+        auv_info("DropOnBin: %s", text);
+        events_emit(m, "print", m->active_name, text, 0);
     }
 }
 
