@@ -1,5 +1,5 @@
 """The harder pool (config/sim-hard.conf: a 0.2 m/s current with gusts, murky water, dim
-light, thrusters with lag and a dead band) and a mission that survives it: the demo
+light, thrusters with lag and a dead band, multipath pings, weak DVL beams) and a mission that survives it: the demo
 completes, judged on the simulator's truth, with the controller's disturbance estimate on."""
 import os
 import re
@@ -30,4 +30,5 @@ def test_the_demo_completes_in_the_hard_pool(tmp_path, lcm_url):
     # The water really moved: the evaluated configuration has the current and the estimate.
     evaluated = (tmp_path / 'hard' / 'config.evaluated.conf').read_text()
     assert 'sim.current = [0.14, 0.14, 0]' in evaluated and 'propulsion.ki_velocity = 1' in evaluated
+    assert 'sim.acoustics_multipath = 0.15' in evaluated and 'sim.dvl_weak_beam_loss = 0.5' in evaluated
     assert 'sweep.current_speed = {0.1, 0.3}' in evaluated  # the ranges a sweep of this pool draws from
