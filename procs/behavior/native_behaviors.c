@@ -141,19 +141,32 @@ static int drop_make(auv_vm *vm, void *s, const auv_value *a)
     return arg_real(vm, "DropOnBin", a, 0, &((drop_on_bin *)s)->seconds);
 }
 
-static const auv_detection_t *best_bin(const auv_frame_event_t *f)
+/* The bin to centre over: the best scored at first, then the one nearest the last estimate,
+ * so that two bins in view (they stand 1.5 m apart) do not take turns (measured: a kind
+ * world's DropOnBin swung between two for its 90 s). */
+static const auv_detection_t *best_bin(const drop_on_bin *d, const auv_frame_event_t *f)
 {
     const auv_detection_t *best = NULL;
+    double best_d = INFINITY;
     for (int i = 0; f && i < f->n_detections; i++) {
         const auv_detection_t *b = &f->detections[i];
-        if (!strcmp(b->kind, "bin") && b->has_position && (!best || b->score > best->score)) best = b;
+        if (strcmp(b->kind, "bin") || !b->has_position) continue;
+        if (d->seen_t >= 0) {
+            double dist = hypot(b->position_world[0] - d->bin_at[0], b->position_world[1] - d->bin_at[1]);
+            if (dist < best_d) {
+                best_d = dist;
+                best = b;
+            }
+        } else if (!best || b->score > best->score) {
+            best = b;
+        }
     }
     return best;
 }
 
 static void drop_on_frame(mission *m, drop_on_bin *d, double t, const auv_frame_event_t *f)
 {
-    const auv_detection_t *best = best_bin(f);
+    const auv_detection_t *best = best_bin(d, f);
     if (!best) return;
     const double *pos = best->position_world, *at = m->robot.position;
     d->seen_t = t;

@@ -119,3 +119,28 @@ def test_homing_outvotes_reflected_pings(tmp_path, lcm_url):
     assert m and int(m.group(2)) >= 2, out
     _, pinger = scores(out)
     assert pinger is not None and pinger < 1.5, out
+
+
+def test_drop_on_bin_keeps_to_one_bin_of_two_in_view(bin_path, proc_env, lcm_url, tmp_path):
+    """Two bins in the middle of the view, their scores taking turns: the vehicle keeps
+    heading for the first it chose, not for whichever scores higher in each frame."""
+    lis = Listener(lcm_url, ['WAYPOINT', 'CAMERA_CMD'])
+    lc = lcm.LCM(lcm_url)
+
+    def feed(p):
+        seq, start = 0, time.time()
+        while p.poll() is None and time.time() < start + 3:
+            time.sleep(0.05)
+            if not lis.got['CAMERA_CMD']:
+                continue
+            f = frame(seq, [((300, 230), (1, 0, -4.58)), ((340, 250), (1, 1.5, -4.58))])
+            f.detections[seq % 2].score = 0.95  # each frame the other scores higher
+            lc.publish('FRAME_DOWN', f.encode())
+            seq += 1
+
+    code, out, err = run_behavior(bin_path, proc_env, 'main() { queueBehavior(new DropOnBin(15)); }\n', tmp_path,
+                                  during=feed, timeout=40)
+    lis.stop()
+    assert code == 0, err
+    targets = {tuple(w.position[:2]) for w in lis.got['WAYPOINT'] if w.mode == auv.waypoint_t.MODE_WAYPOINT}
+    assert len(targets) == 1 and targets <= {(1.0, 0.0), (1.0, 1.5)}, targets
