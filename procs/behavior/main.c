@@ -218,7 +218,7 @@ static void on_arming(const lcm_recv_buf_t *rbuf, const char *channel, const auv
     m->arming_kept_state = msg->state;
     m->arming_kept_since = msg->since;
     keep_input(m, channel, msg->state, msg->utime, auv_arming_t_copy(msg));
-    run_held_tick(m, false);
+    run_held_ticks(m, false);
 }
 
 static void on_dropper_status(const lcm_recv_buf_t *rbuf, const char *channel, const auv_dropper_t *msg, void *user)
@@ -227,7 +227,7 @@ static void on_dropper_status(const lcm_recv_buf_t *rbuf, const char *channel, c
     mission *m = user;
     auv_clock_observe(msg->utime);
     keep_input(m, channel, msg->sequence, msg->utime, auv_dropper_t_copy(msg));
-    run_held_tick(m, false);
+    run_held_ticks(m, false);
 }
 
 static void on_heartbeat(const lcm_recv_buf_t *rbuf, const char *channel, const auv_heartbeat_t *msg, void *user)
@@ -235,7 +235,7 @@ static void on_heartbeat(const lcm_recv_buf_t *rbuf, const char *channel, const 
     (void)rbuf;
     mission *m = user;
     keep_input(m, channel, msg->pid, msg->utime, auv_heartbeat_t_copy(msg));
-    run_held_tick(m, false);
+    run_held_ticks(m, false);
 }
 
 /* Live only: the tick that drives everything, published for itself (and the log). */
