@@ -183,6 +183,12 @@ static int head_event(fifo_in *f, int64_t *timestamp, size_t *whole)
  * A run's log reads as one logger's would. What is held is in this process's memory: a
  * SIGKILL loses at most HOLD_US of the log, so it is kept short. */
 #define HOLD_US 250000
+/* lcm-logger flushes only when a message comes: a group gone quiet (a camera turned off)
+ * kept its last frame in the logger's buffer until the next one, seconds later, and the
+ * frame reached the log after ticks that named it. This process says something on the
+ * frames' group ten times a second so that its logger flushes within the hold; the
+ * sync's own events are not written. */
+#define SYNC_CHANNEL "LOGWRITER_SYNC"
 static void merge(writer *w, bool all)
 {
     int64_t now = auv_clock_wall_us();
@@ -200,7 +206,9 @@ static void merge(writer *w, bool all)
             }
         }
         if (!best || (waiting && !all && best_t > now - HOLD_US)) break;
-        take(w, best->part + best->head, best_n);
+        const char *e = best->part + best->head;
+        if (!(be32(e + 20) == strlen(SYNC_CHANNEL) && !memcmp(e + EVENT_HEADER, SYNC_CHANNEL, strlen(SYNC_CHANNEL))))
+            take(w, e, best_n);
         best->head += best_n;
     }
     for (int i = 0; i < w->n_fifos; i++) {
@@ -233,8 +241,11 @@ static void on_fifo(auv_proc *p, int fd, short revents, void *user)
  * file refuses, another try even if nothing new comes. */
 static void on_timer(auv_proc *p, void *user)
 {
-    (void)p;
     writer *w = user;
+    if (w->n_fifos > 1) {
+        uint8_t nothing = 0;
+        lcm_publish(auv_proc_frames_lcm(p), SYNC_CHANNEL, &nothing, 1);
+    }
     merge(w, false);
     if (w->len) flush_pending(w);
 }

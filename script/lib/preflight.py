@@ -224,24 +224,32 @@ FRAMES_KEPT = 10  # a camera's check needs its first frame; the rest would only 
 class Listener:
     """What the bus said since it started, by channel: (message, the run's clock when heard)."""
 
-    def __init__(self, url, clock):
-        if url.startswith('udpm://') and 'recv_buf_size=' not in url:
-            url += ('&' if '?' in url else '?') + 'recv_buf_size=%d' % (16 << 20)
-        self.lc = lcm.LCM(url)
+    def __init__(self, url, clock, frames_url=None):
+        def big_buffer(u):
+            if u.startswith('udpm://') and 'recv_buf_size=' not in u:
+                u += ('&' if '?' in u else '?') + 'recv_buf_size=%d' % (16 << 20)
+            return u
+        self.lc = lcm.LCM(big_buffer(url))
+        # The cameras' frames travel on a group of their own (docs/running.md).
+        frames_url = frames_url or url
+        self.frames_lc = lcm.LCM(big_buffer(frames_url)) if frames_url != url else self.lc
         self.clock = clock
         self.lock = threading.Lock()
         self.messages = {c: [] for c in CHANNELS}
         self.bus_time = 0  # the latest utime heard on any channel
         for channel in CHANNELS:
-            self.lc.subscribe(channel, self.on_message).set_queue_capacity(10000)
+            lc = self.frames_lc if channel.startswith('FRAME_') else self.lc
+            lc.subscribe(channel, self.on_message).set_queue_capacity(10000)
         self.running = True
-        self.thread = threading.Thread(target=self.loop, daemon=True)
-        self.thread.start()
+        self.threads = [threading.Thread(target=self.loop, args=(lc,), daemon=True)
+                        for lc in {id(self.lc): self.lc, id(self.frames_lc): self.frames_lc}.values()]
+        for t in self.threads:
+            t.start()
 
-    def loop(self):
+    def loop(self, lc):
         while self.running:
             try:
-                self.lc.handle_timeout(100)
+                lc.handle_timeout(100)
             except Exception:  # noqa: BLE001 -- a malformed message must not end the watch
                 pass
 
@@ -277,7 +285,8 @@ class Listener:
 
     def stop(self):
         self.running = False
-        self.thread.join(1)
+        for t in self.threads:
+            t.join(1)
 
 
 def status_of(listener, name):
@@ -653,7 +662,7 @@ def run(sup, startup_error):
         return int(epoch + (time.time() * 1e6 - epoch) * warp)
 
     rows = [check_configuration(sup.a.config, sup.cfg, bad), check_disk(sup.run_dir, opts['min_free'])]
-    bus = Listener(sup.url, clock)
+    bus = Listener(sup.url, clock, sup.frames_url)
     try:
         try:
             sup.start_components()
