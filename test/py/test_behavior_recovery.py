@@ -9,6 +9,7 @@ import time
 import lcm
 
 import auv
+import auvtools
 from test_behavior import Listener, run_behavior
 from test_sim_hard import run_demo
 
@@ -35,7 +36,7 @@ def frame(seq, detections):
 
 def test_drop_on_bin_goes_back_to_where_it_saw_a_bin_that_left_the_view(bin_path, proc_env, lcm_url, tmp_path):
     lis = Listener(lcm_url, ['WAYPOINT', 'BEHAVIOR_EVENT', 'CAMERA_CMD'])
-    lc = lcm.LCM(lcm_url)
+    lc = lcm.LCM(auvtools.frames_url(lcm_url))  # the frames travel on their own group
 
     def feed(p):
         # The vehicle stays at the origin (no state): a bin seen in the middle of the image at
@@ -125,7 +126,7 @@ def test_drop_on_bin_keeps_to_one_bin_of_two_in_view(bin_path, proc_env, lcm_url
     """Two bins in the middle of the view, their scores taking turns: the vehicle keeps
     heading for the first it chose, not for whichever scores higher in each frame."""
     lis = Listener(lcm_url, ['WAYPOINT', 'CAMERA_CMD'])
-    lc = lcm.LCM(lcm_url)
+    lc = lcm.LCM(auvtools.frames_url(lcm_url))  # the frames travel on their own group
 
     def feed(p):
         seq, start = 0, time.time()
