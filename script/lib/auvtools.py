@@ -26,6 +26,14 @@ def bin_path(name):
 DEFAULT_LCM_URL = 'udpm://239.255.76.67:7667?ttl=0'
 
 
+def with_receive_buffer(url, size=8 << 20):
+    """url asking for a kernel receive buffer of size bytes (udpm only; a url that already
+    names one keeps its own): what lib/proc asks for every process, 8 MB by default."""
+    if url.startswith('udpm://') and 'recv_buf_size=' not in url:
+        url += ('&' if '?' in url else '?') + 'recv_buf_size=%d' % size
+    return url
+
+
 def frames_url(url, env=None):
     """The camera frames' LCM group for the bus url (docs/running.md, The frames' group), as
     lib/proc's auv_proc_frames_url says it: $AUV_FRAMES_URL if set, else for udpm the same

@@ -225,14 +225,10 @@ class Listener:
     """What the bus said since it started, by channel: (message, the run's clock when heard)."""
 
     def __init__(self, url, clock, frames_url=None):
-        def big_buffer(u):
-            if u.startswith('udpm://') and 'recv_buf_size=' not in u:
-                u += ('&' if '?' in u else '?') + 'recv_buf_size=%d' % (16 << 20)
-            return u
-        self.lc = lcm.LCM(big_buffer(url))
+        self.lc = lcm.LCM(auvtools.with_receive_buffer(url, 16 << 20))
         # The cameras' frames travel on a group of their own (docs/running.md).
         frames_url = frames_url or url
-        self.frames_lc = lcm.LCM(big_buffer(frames_url)) if frames_url != url else self.lc
+        self.frames_lc = lcm.LCM(auvtools.with_receive_buffer(frames_url, 16 << 20)) if frames_url != url else self.lc
         self.clock = clock
         self.lock = threading.Lock()
         self.messages = {c: [] for c in CHANNELS}

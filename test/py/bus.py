@@ -19,9 +19,7 @@ def listening(url):
     """url with the receive buffer the vehicle's processes ask for (lib/proc, 8 MB): a test's
     listener is a Python thread, and on a loaded machine the kernel's default buffer overflows
     before it is scheduled, so messages the test judges on were lost to it, not to the system."""
-    if url.startswith('udpm://') and 'recv_buf_size=' not in url:
-        url += ('&' if '?' in url else '?') + 'recv_buf_size=%d' % (8 << 20)
-    return url
+    return auvtools.with_receive_buffer(url)
 
 
 class Bus:
