@@ -230,8 +230,16 @@ def start_xvfb(tmp_path):
     x = subprocess.Popen(['Xvfb', '-displayfd', str(w), '-noreset', '-screen', '0', '1280x1024x24', '-nolisten', 'tcp'],
                          pass_fds=[w], stdout=subprocess.DEVNULL, stderr=open(tmp_path / 'xvfb.log', 'w'))
     os.close(w)
-    number = os.read(r, 32).decode().strip()
+    # Xvfb writes the number and its newline in two writes, and dies if the second finds the pipe
+    # closed: read to the newline (or to the end, if it died first) before closing
+    said = b''
+    while not said.endswith(b'\n'):
+        part = os.read(r, 32)
+        if not part:
+            break
+        said += part
     os.close(r)
+    number = said.decode().strip()
     if not number:
         x.kill()
         pytest.fail('Xvfb did not start')
@@ -240,8 +248,8 @@ def start_xvfb(tmp_path):
 
 def test_lcm_logplayer_plays_the_run_into_lcm_spy(demo, tmp_path, lcm_url):
     """lcm-spy (Debian's, started as script/auv-spy starts it, on the project's type jar)
-    under a virtual X server, on a bus lcm-logplayer plays the demo run onto at its recorded
-    pace: lcm-spy says it found every one of our types, its socket is on the bus's port, and
+    under a virtual X server, on a bus lcm-logplayer plays the demo run onto at half its
+    recorded pace: lcm-spy says it found every one of our types, its socket is on the bus's port, and
     its window's table (read from the table, and each row seen drawn in a screenshot from
     the X server) has a row for every channel of the run, decoded with our types, with the
     run's count of messages."""
@@ -279,7 +287,9 @@ def test_lcm_logplayer_plays_the_run_into_lcm_spy(demo, tmp_path, lcm_url):
         while port not in udp_ports_of(spy.pid) and time.time() < deadline:
             time.sleep(0.2)
         assert port in udp_ports_of(spy.pid), 'lcm-spy has no socket on port %d' % port
-        player = subprocess.run(['lcm-logplayer', '-l', lcm_url, str(demo / 'mission.lcmlog')],
+        # At half the recorded pace: lcm-spy's socket has the system's default receive buffer (LCM's
+        # Java URL has no option for it), which a loaded machine overruns at full pace now and then
+        player = subprocess.run(['lcm-logplayer', '-s', '0.5', '-l', lcm_url, str(demo / 'mission.lcmlog')],
                                 capture_output=True, text=True, timeout=300)
         assert player.returncode == 0, player.stderr
         time.sleep(1.0)
