@@ -33,8 +33,10 @@ class Clock:
 
 
 class Commander:
-    """What a behavior would do: heartbeat as "test" once a clock second and the waypoint
-    request twice a clock second, until stopped."""
+    """What a behavior would do: heartbeat as "test" and the waypoint request twice a clock
+    second, until stopped. Twice, not once: propulsion's heartbeat_timeout (1.5 s) leaves a
+    beat once a second only 0.5 clock seconds of slack, 25 ms of wall time at warp 20, which
+    this thread (Python, in the ordinary class) missed beside two CPU hogs."""
 
     def __init__(self, url, clock):
         import lcm
@@ -55,17 +57,14 @@ class Commander:
 
     def _run(self):
         period = 0.5 / self.clock.warp
-        n = 0
         while not self._stop:
             now = self.clock.now()
-            if n % 2 == 0:
-                self.hb.utime = now
-                self.lc.publish('HEARTBEAT', self.hb.encode())
+            self.hb.utime = now
+            self.lc.publish('HEARTBEAT', self.hb.encode())
             self.wp.utime = now
             self.lc.publish('WAYPOINT', self.wp.encode())
             if self.first_utime is None:
                 self.first_utime = now
-            n += 1
             time.sleep(period)
 
     def stop(self):
