@@ -283,5 +283,10 @@ def test_the_pinger_period_jitters_as_configured(bin_path, run_dir, proc_env, lc
 
     mean, spread = mean_and_spread(intervals('sim.pinger_jitter=0.1'))
     assert mean == pytest.approx(0.5, abs=0.06) and 0.06 < spread < 0.16, (mean, spread)
-    mean, spread = mean_and_spread(intervals())
-    assert mean == pytest.approx(0.5, abs=0.03) and spread < 0.04, (mean, spread)
+    # Steady: nearly every interval is the period, to the 20 ms the truth and the reads are
+    # spaced at. Counted, not a spread: a read the test's own thread made late (an ordinary
+    # user's run, in the ordinary class) lengthens one interval and shortens the next, and one
+    # such pair made a spread of 0.11 s. With the jitter above, about a third would be this near.
+    steady = intervals()
+    near = [d for d in steady if abs(d - 0.5) <= 0.04]
+    assert len(near) >= 0.8 * len(steady) and len(steady) >= 15, steady
