@@ -39,8 +39,8 @@ class Clock:
 class Commander:
     """What a behavior would do: heartbeat as "test" and the waypoint request twice a clock
     second, until stopped. Twice, not once: propulsion's heartbeat_timeout (1.5 s) leaves a
-    beat once a second only 0.5 clock seconds of slack, 25 ms of wall time at warp 20 (10 here), which
-    this thread (Python, in the ordinary class) missed beside two CPU hogs."""
+    beat once a second only 0.5 clock seconds of slack (25 ms of wall time at warp 20, 50 ms
+    at warp 10), which this thread (Python, in the ordinary class) missed beside two CPU hogs."""
 
     def __init__(self, url, clock):
         import lcm
