@@ -129,6 +129,10 @@ void mission_end(mission *m, int status, const char *why);
 void mission_on_status(mission *m, const char *channel, const void *msg);
 /* Frees a pending input's message by its channel's type. */
 void mission_free_input(const char *channel, void *msg);
+/* Frees the pending input p and closes the gap, keeping the others in their order of
+ * arrival: a tick names the unnamed inputs in that order, and two ARMING changes kept
+ * between ticks (countdown, then running, at one instant) must run in it. */
+void mission_drop_input(mission *m, pending_input *p);
 
 /* vehicle_builtins.c: registers now(), leave(), setWaypoint(), cameras, drop(), ... and the native types */
 int vehicle_register(mission *m);

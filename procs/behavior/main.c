@@ -60,8 +60,7 @@ static void let_old_status_go(mission *m, int64_t utime)
     for (int i = 0; i < m->n_pending;) {
         pending_input *p = &m->pending[i];
         if (status_channel(p->channel) && p->utime < utime - STATUS_KEPT_US) {
-            mission_free_input(p->channel, p->msg);
-            *p = m->pending[--m->n_pending];
+            mission_drop_input(m, p);
         } else {
             i++;
         }
@@ -76,9 +75,7 @@ static void keep_input(mission *m, const char *channel, int32_t seq, int64_t uti
         (*m->dropped_inputs)++;
         for (int i = 0; i < m->n_pending; i++) {
             if (!m->pending[i].named || m->replay) {
-                pending_input *p = &m->pending[i];
-                mission_free_input(p->channel, p->msg);
-                *p = m->pending[--m->n_pending];
+                mission_drop_input(m, &m->pending[i]);
                 break;
             }
         }

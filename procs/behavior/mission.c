@@ -145,10 +145,12 @@ void mission_free_input(const char *channel, void *msg)
     else auv_frame_event_t_destroy(msg);
 }
 
-static void drop_input(mission *m, pending_input *p)
+void mission_drop_input(mission *m, pending_input *p)
 {
     mission_free_input(p->channel, p->msg);
-    *p = m->pending[--m->n_pending];
+    size_t after = (size_t)(m->n_pending - 1 - (p - m->pending));
+    memmove(p, p + 1, after * sizeof *p);
+    m->n_pending--;
 }
 
 /* The behaviors still queued, one a line, in a "queue" event (the console shows it). */
@@ -357,7 +359,7 @@ static void run_inputs(mission *m, const auv_tick_t *tick)
             continue;
         }
         dispatch_input(m, p);
-        drop_input(m, p);
+        mission_drop_input(m, p);
     }
 }
 
