@@ -64,48 +64,54 @@ def mission_on_a_small_disk(tmp_path, lcm_url):
     assert 'restarts    none' in out, out
     run = small_fs / 'full'
     try:
-        # Each process said it once per log file at most (its own, errors, events, state) on
-        # the ERROR channel, which reached the LCM log through the full spell.
-        import lcm
-        import auv
-        said, writer_said = {}, 0
-        for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r'):
-            if e.channel == 'ERROR':
-                m = auv.log_entry_t.decode(e.data)
-                if 'keeping lines in memory until it can be written' in m.message:
-                    said[m.process] = said.get(m.process, 0) + 1
-                writer_said += m.process == 'logwriter' and 'keeping the log in memory' in m.message
-        # The behavior writes its state log ten times a second, so it meets the full disk for sure.
-        assert said.get('behavior', 0) >= 1, said
-        assert all(n <= 4 for n in said.values()), said
-        assert writer_said == 1
-        # The LCM log went through the full spell whole: the logger did not stop, and every
-        # tick of the behavior is in it.
-        assert_log_complete(run / 'mission.lcmlog')
-        # Nothing was lost: the behavior's state log has its line for every tick the LCM log holds,
-        # across the full spell (each line names its tick by the mission time it carries).
-        lines = (run / 'state.log').read_text().splitlines()
-        logged = sorted(float(l.split(' t ')[1].split()[0]) for l in lines if ' t ' in l)
-        ticks = [auv.tick_t.decode(e.data).utime for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')
-                 if e.channel == 'TICK']
-        # The mission's time starts at the tick main() ran on (after the arming state said running).
-        started = next(auv.behavior_event_t.decode(e.data).utime for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')
-                       if e.channel == 'BEHAVIOR_EVENT' and auv.behavior_event_t.decode(e.data).kind == 'mission_start')
-        ticks = [u for u in ticks if u >= started]
-        elapsed = [(u - ticks[0]) / 1e6 for u in ticks]
-        elapsed = [t for t in elapsed if t <= logged[-1] + 0.001]  # the ticks after the mission's end write none
-        assert len(elapsed) > 100
-
-        def has_line(t):
-            # The line prints its time to the millisecond, rounded by C from the process's own
-            # arithmetic: a time on a half millisecond may round either way. Ticks are 100 ms apart.
-            i = bisect.bisect_left(logged, t - 0.0011)
-            return i < len(logged) and logged[i] <= t + 0.0011
-        missing = [round(t, 4) for t in elapsed if not has_line(t)]
-        assert not missing, 'ticks with no state line: %d of %d (%d lines), from %s' % (
-            len(missing), len(elapsed), len(logged), missing[:10])
+        assert_nothing_lost(run)
     except AssertionError as e:
         # The small disk goes with the namespace: keep the run where the test's folder lasts.
         kept = tmp_path / 'full-kept'
         shutil.copytree(run, kept, dirs_exist_ok=True)
         raise AssertionError('%s (the run is kept in %s)' % (e, kept)) from None
+
+
+def assert_nothing_lost(run):
+    """The run went through the full spell: each process said so once a log file, and the
+    LCM log and the behavior's state log lost nothing."""
+    # Each process said it once per log file at most (its own, errors, events, state) on
+    # the ERROR channel, which reached the LCM log through the full spell.
+    import lcm
+    import auv
+    log = [(e.channel, e.data) for e in lcm.EventLog(str(run / 'mission.lcmlog'), 'r')]
+    said, writer_said = {}, 0
+    for channel, data in log:
+        if channel == 'ERROR':
+            m = auv.log_entry_t.decode(data)
+            if 'keeping lines in memory until it can be written' in m.message:
+                said[m.process] = said.get(m.process, 0) + 1
+            writer_said += m.process == 'logwriter' and 'keeping the log in memory' in m.message
+    # The behavior writes its state log ten times a second, so it meets the full disk for sure.
+    assert said.get('behavior', 0) >= 1, said
+    assert all(n <= 4 for n in said.values()), said
+    assert writer_said == 1
+    # The LCM log went through the full spell whole: the logger did not stop, and every
+    # tick of the behavior is in it.
+    assert_log_complete(run / 'mission.lcmlog')
+    # Nothing was lost: the behavior's state log has its line for every tick the LCM log holds,
+    # across the full spell (each line names its tick by the mission time it carries).
+    lines = (run / 'state.log').read_text().splitlines()
+    logged = sorted(float(l.split(' t ')[1].split()[0]) for l in lines if ' t ' in l)
+    ticks = [auv.tick_t.decode(data).utime for channel, data in log if channel == 'TICK']
+    # The mission's time starts at the tick main() ran on (after the arming state said running).
+    started = next(ev.utime for ev in (auv.behavior_event_t.decode(data) for channel, data in log
+                                       if channel == 'BEHAVIOR_EVENT') if ev.kind == 'mission_start')
+    ticks = [u for u in ticks if u >= started]
+    elapsed = [(u - ticks[0]) / 1e6 for u in ticks]
+    elapsed = [t for t in elapsed if t <= logged[-1] + 0.001]  # the ticks after the mission's end write none
+    assert len(elapsed) > 100
+
+    def has_line(t):
+        # The line prints its time to the millisecond, rounded by C from the process's own
+        # arithmetic: a time on a half millisecond may round either way. Ticks are 100 ms apart.
+        i = bisect.bisect_left(logged, t - 0.0011)
+        return i < len(logged) and logged[i] <= t + 0.0011
+    missing = [round(t, 4) for t in elapsed if not has_line(t)]
+    assert not missing, 'ticks with no state line: %d of %d (%d lines), from %s' % (
+        len(missing), len(elapsed), len(logged), missing[:10])
