@@ -70,22 +70,30 @@ double clamp01(double v)
 
 cv::Mat work_image(const cv::Mat &image, double scale)
 {
-    cv::Mat grey;
-    if (image.channels() == 3)
+    // Kept between frames (per thread): a new 640x480 buffer a frame costs
+    // the kernel's fresh pages each time, more than the conversion itself.
+    static thread_local cv::Mat grey, small;
+    cv::Mat out;
+    if (image.channels() == 3) {
         cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-    else if (image.channels() == 4)
+        out = grey;
+    } else if (image.channels() == 4) {
         cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
-    else
-        grey = image;
-    if (grey.depth() != CV_8U) grey.convertTo(grey, CV_8U);
+        out = grey;
+    } else {
+        out = image;
+    }
+    if (out.depth() != CV_8U) {
+        out.convertTo(grey, CV_8U);
+        out = grey;
+    }
     if (scale > 0 && std::fabs(scale - 1.0) > 1e-9) {
-        cv::Mat small;
-        cv::Size size(std::max(1, int(std::lround(grey.cols * scale))),
-                      std::max(1, int(std::lround(grey.rows * scale))));
-        cv::resize(grey, small, size, 0, 0, cv::INTER_AREA);
+        cv::Size size(std::max(1, int(std::lround(out.cols * scale))),
+                      std::max(1, int(std::lround(out.rows * scale))));
+        cv::resize(out, small, size, 0, 0, cv::INTER_AREA);
         return small;
     }
-    return grey;
+    return out;
 }
 
 bool quad_angles(const Quad &q, double angles[4])

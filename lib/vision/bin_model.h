@@ -16,7 +16,8 @@ namespace vision {
 
 using Quad = std::array<cv::Point2d, 4>;
 
-// The grey image at the detector's working scale.
+// The grey image at the detector's working scale. It lives in a buffer of the
+// calling thread's, valid until its next call: copy it to keep it longer.
 cv::Mat work_image(const cv::Mat &image, double scale);
 
 // Interior angles of a quadrilateral, degrees; false when it is not convex.

@@ -1,12 +1,15 @@
 // The bin detector of the original description (docs/vision.md): gradient,
-// edge threshold at mean + k std, queue-based flood fill of the non-edge
-// regions, a rotational scan of each region's boundary from its centre of mass,
+// edge threshold at mean + k std, the 4-connected regions of non-edge pixels
+// labelled, a rotational scan of each region's boundary from its centre of mass,
 // collinear segments merged, the four longest segments' crossings as the
 // candidate's corners, its angles checked.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <vector>
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "vision/bin_model.h"
@@ -27,25 +30,41 @@ struct Region {
 };
 
 // Gradient magnitude (float) and the edge mask: magnitude above mean + k std.
-void edges(const cv::Mat &grey, double k, cv::Mat &mag, cv::Mat &edge)
+// Both Sobel derivatives (3x3) in one pass; the magnitude four pixels at a
+// time (OpenCV's universal intrinsics: a scalar sqrt a pixel cost more than
+// the rest of this step).
+void edges(const cv::Mat &grey, double k, cv::Mat &dx, cv::Mat &dy, cv::Mat &mag, cv::Mat &edge)
 {
-    cv::Mat dx, dy;
-    cv::Sobel(grey, dx, CV_16S, 1, 0, 3);
-    cv::Sobel(grey, dy, CV_16S, 0, 1, 3);
+    cv::spatialGradient(grey, dx, dy, 3);
     mag.create(grey.size(), CV_32F);
     double sum = 0, sum2 = 0;
     for (int y = 0; y < grey.rows; y++) {
         const int16_t *gx = dx.ptr<int16_t>(y), *gy = dy.ptr<int16_t>(y);
         float *m = mag.ptr<float>(y);
-        float row = 0, row2 = 0;
-        for (int x = 0; x < grey.cols; x++) {
-            float v = std::sqrt(float(gx[x]) * float(gx[x]) + float(gy[x]) * float(gy[x]));
-            m[x] = v;
-            row += v;
-            row2 += v * v;
+        int x = 0;
+        cv::v_float32x4 row = cv::v_setzero_f32(), row2 = cv::v_setzero_f32();
+        for (; x + 8 <= grey.cols; x += 8) {
+            cv::v_int32x4 x_lo, x_hi, y_lo, y_hi;
+            cv::v_expand(cv::v_load(gx + x), x_lo, x_hi);
+            cv::v_expand(cv::v_load(gy + x), y_lo, y_hi);
+            cv::v_float32x4 fx_lo = cv::v_cvt_f32(x_lo), fx_hi = cv::v_cvt_f32(x_hi);
+            cv::v_float32x4 fy_lo = cv::v_cvt_f32(y_lo), fy_hi = cv::v_cvt_f32(y_hi);
+            cv::v_float32x4 sq_lo = fx_lo * fx_lo + fy_lo * fy_lo, sq_hi = fx_hi * fx_hi + fy_hi * fy_hi;
+            cv::v_float32x4 m_lo = cv::v_sqrt(sq_lo), m_hi = cv::v_sqrt(sq_hi);
+            cv::v_store(m + x, m_lo);
+            cv::v_store(m + x + 4, m_hi);
+            row += m_lo + m_hi;
+            row2 += sq_lo + sq_hi;
         }
-        sum += double(row);
-        sum2 += double(row2);
+        double row_sum = double(cv::v_reduce_sum(row)), row_sum2 = double(cv::v_reduce_sum(row2));
+        for (; x < grey.cols; x++) {
+            float sq = float(gx[x]) * float(gx[x]) + float(gy[x]) * float(gy[x]);
+            m[x] = std::sqrt(sq);
+            row_sum += double(m[x]);
+            row_sum2 += double(sq);
+        }
+        sum += row_sum;
+        sum2 += row_sum2;
     }
     double n = double(grey.total());
     double mean = sum / n;
@@ -53,59 +72,105 @@ void edges(const cv::Mat &grey, double k, cv::Mat &mag, cv::Mat &edge)
     cv::compare(mag, mean + k * sd, edge, cv::CMP_GT);
 }
 
-// Labels the 4-connected regions of non-edge pixels with a queue-based flood
-// fill: labels[] is EDGE on edge pixels, else the region's label (1, 2, ...).
+// The first x from x on where the mask's byte is not `value` (w if none);
+// eight bytes at a time across long stretches.
+int skip_while(const uint8_t *mask, int x, int w, uint8_t value)
+{
+    const uint64_t all = value ? ~uint64_t(0) : 0;
+    for (uint64_t word; x + 8 <= w; x += 8) {
+        std::memcpy(&word, mask + x, 8);
+        if (word != all) break;
+    }
+    while (x < w && mask[x] == value) x++;
+    return x;
+}
+
+// Labels the 4-connected regions of non-edge pixels: labels[] is EDGE on edge
+// pixels, else the region's label (1, 2, ...), numbered in the raster order of
+// each region's first pixel (as a flood fill started at each unlabelled pixel
+// in turn would number them). Works on runs, a row's stretches of non-edge
+// pixels, joined by union-find to the runs they touch in the row above: a
+// frame holds a few thousand runs against 76800 pixels, so this is about four
+// times quicker than flooding pixel by pixel, with the same labels and sums.
 void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &labels,
                    std::vector<Region> &regions)
 {
+    struct Run {
+        int y, x0, x1;  // x1 inclusive
+        int parent;     // union-find: the run's root is its set's first run
+    };
+    static thread_local std::vector<Run> runs;
+    static thread_local std::vector<int> label_of, row_start, prefix;
     const int w = edge.cols, h = edge.rows;
-    labels.assign(size_t(w) * h, 0);
+    runs.clear();
+    row_start.assign(size_t(h) + 1, 0);
+    auto root = [&](int i) {
+        while (runs[size_t(i)].parent != i) {
+            runs[size_t(i)].parent = runs[size_t(runs[size_t(i)].parent)].parent;  // halving
+            i = runs[size_t(i)].parent;
+        }
+        return i;
+    };
     for (int y = 0; y < h; y++) {
         const uint8_t *e = edge.ptr<uint8_t>(y);
-        int *l = &labels[size_t(y) * w];
-        for (int x = 0; x < w; x++)
-            if (e[x]) l[x] = EDGE;
-    }
-    regions.clear();
-    static thread_local std::vector<cv::Point> queue;
-    queue.resize(size_t(w) * h);
-    for (int y0 = 0; y0 < h; y0++) {
-        for (int x0 = 0; x0 < w; x0++) {
-            if (labels[size_t(y0) * w + x0] != 0) continue;
-            Region r{int(regions.size()) + 1, 0, 0, 0, 0, x0, y0, x0, y0};
-            size_t head = 0, tail = 0;
-            queue[tail++] = {x0, y0};
-            labels[size_t(y0) * w + x0] = r.label;
-            while (head < tail) {
-                cv::Point p = queue[head++];
-                r.count++;
-                r.sum_x += p.x;
-                r.sum_y += p.y;
-                r.sum_grey += grey.at<uint8_t>(p.y, p.x);
-                r.x0 = std::min(r.x0, p.x);
-                r.x1 = std::max(r.x1, p.x);
-                r.y0 = std::min(r.y0, p.y);
-                r.y1 = std::max(r.y1, p.y);
-                int *c = &labels[size_t(p.y) * w + p.x];
-                if (p.x > 0 && c[-1] == 0) {
-                    c[-1] = r.label;
-                    queue[tail++] = {p.x - 1, p.y};
-                }
-                if (p.x + 1 < w && c[1] == 0) {
-                    c[1] = r.label;
-                    queue[tail++] = {p.x + 1, p.y};
-                }
-                if (p.y > 0 && c[-w] == 0) {
-                    c[-w] = r.label;
-                    queue[tail++] = {p.x, p.y - 1};
-                }
-                if (p.y + 1 < h && c[w] == 0) {
-                    c[w] = r.label;
-                    queue[tail++] = {p.x, p.y + 1};
-                }
-            }
-            regions.push_back(r);
+        row_start[size_t(y)] = int(runs.size());
+        for (int x = 0; x < w;) {
+            x = skip_while(e, x, w, 0xff);
+            if (x == w) break;
+            int x0 = x;
+            x = skip_while(e, x, w, 0);
+            int me = int(runs.size());
+            runs.push_back({y, x0, x - 1, me});
         }
+        if (y == 0) continue;
+        // Join each run to the runs of the row above that share a column.
+        int a = row_start[size_t(y) - 1], a_end = row_start[size_t(y)];
+        for (int i = a_end; i < int(runs.size()); i++) {
+            while (a < a_end && runs[size_t(a)].x1 < runs[size_t(i)].x0) a++;
+            for (int j = a; j < a_end && runs[size_t(j)].x0 <= runs[size_t(i)].x1; j++) {
+                int ri = root(i), rj = root(j);
+                if (ri == rj) continue;
+                if (ri < rj) std::swap(ri, rj);
+                runs[size_t(ri)].parent = rj;  // the earlier run stays the root
+            }
+        }
+    }
+    row_start[size_t(h)] = int(runs.size());
+
+    labels.resize(size_t(w) * h);  // every pixel written below: a run's label, else EDGE
+    regions.clear();
+    label_of.assign(runs.size(), 0);
+    prefix.resize(size_t(w) + 1);
+    for (int y = 0; y < h; y++) {
+        const uint8_t *g = grey.ptr<uint8_t>(y);
+        prefix[0] = 0;
+        for (int x = 0; x < w; x++) prefix[size_t(x) + 1] = prefix[size_t(x)] + g[x];
+        int *l = &labels[size_t(y) * w];
+        int edge_from = 0;  // the row's pixels from here to the next run are edge pixels
+        for (int i = row_start[size_t(y)]; i < row_start[size_t(y) + 1]; i++) {
+            const Run &run = runs[size_t(i)];
+            std::fill(l + edge_from, l + run.x0, EDGE);
+            edge_from = run.x1 + 1;
+            int r = root(i), label;
+            if (r == i) {
+                label = int(regions.size()) + 1;
+                regions.push_back(Region{label, 0, 0, 0, 0, run.x0, y, run.x1, y});
+            } else {
+                label = label_of[size_t(r)];
+            }
+            label_of[size_t(i)] = label;
+            Region &reg = regions[size_t(label) - 1];
+            const int n = run.x1 - run.x0 + 1;
+            reg.count += n;
+            reg.sum_x += double(run.x0 + run.x1) * n / 2;
+            reg.sum_y += double(y) * n;
+            reg.sum_grey += double(prefix[size_t(run.x1) + 1] - prefix[size_t(run.x0)]);
+            reg.x0 = std::min(reg.x0, run.x0);
+            reg.x1 = std::max(reg.x1, run.x1);
+            reg.y1 = y;
+            std::fill(l + run.x0, l + run.x1 + 1, label);
+        }
+        std::fill(l + edge_from, l + w, EDGE);
     }
 }
 
@@ -358,6 +423,12 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     std::vector<auv_bin> found;
     if (image.empty()) return found;
     const double s = p.scale > 0 ? p.scale : 1.0;
+    // The working images, kept between frames (per thread): fresh buffers a
+    // frame cost the kernel's new pages, as much as some of the steps.
+    struct Work {
+        cv::Mat level8, level, flat, soft, dx, dy, mag, edge, model;
+    };
+    static thread_local Work work;
     cv::Mat grey = work_image(image, s);
     const int w = grey.cols, h = grey.rows;
     if (w < 16 || h < 16) return found;  // no bin fits
@@ -366,8 +437,9 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     // haze or gain; CLAHE's mapping, changing across the image, would move it).
     cv::Mat level;
     if (p.half_level > 0) {
-        cv::GaussianBlur(grey, level, cv::Size(0, 0), p.half_level * s);
-        level.convertTo(level, CV_32F);
+        cv::GaussianBlur(grey, work.level8, cv::Size(0, 0), p.half_level * s);
+        work.level8.convertTo(work.level, CV_32F);
+        level = work.level;
     }
     if (p.clahe_clip > 0) {
         // Contrast normalisation: haze lifts the interior and washes the border
@@ -377,21 +449,25 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         int ty = std::max(1, int(std::lround(p.clahe_tiles * h / std::max(1, w))));
         clahe->setClipLimit(p.clahe_clip);
         clahe->setTilesGridSize(cv::Size(tx, ty));
-        cv::Mat flat;
-        clahe->apply(grey, flat);
-        grey = flat;
+        clahe->apply(grey, work.flat);
+        grey = work.flat;
     }
 
-    cv::Mat mag, edge;
+    cv::Mat &mag = work.mag, &edge = work.edge;
     if (p.smooth > 0) {
-        cv::Mat soft;
-        cv::GaussianBlur(grey, soft, cv::Size(0, 0), p.smooth * s);
-        edges(soft, p.edge_k, mag, edge);
+        cv::GaussianBlur(grey, work.soft, cv::Size(0, 0), p.smooth * s);
+        edges(work.soft, p.edge_k, work.dx, work.dy, mag, edge);
     } else {
-        edges(grey, p.edge_k, mag, edge);
+        edges(grey, p.edge_k, work.dx, work.dy, mag, edge);
     }
-    cv::Mat model = grey;  // what the bin model's levels are read on: normalised, smoothed
-    if (p.half_level > 0) cv::GaussianBlur(grey, model, cv::Size(0, 0), p.half_level * s);
+    // The normalised grey smoothed by half_level once the edges are taken: the
+    // regions' darkness, the image's mean and the bin model's levels are all
+    // read on it.
+    if (p.half_level > 0) {
+        cv::GaussianBlur(grey, work.model, cv::Size(0, 0), p.half_level * s);
+        grey = work.model;
+    }
+    const cv::Mat &model = grey;
     static thread_local std::vector<int> labels;
     static thread_local std::vector<Region> regions;
     label_regions(edge, grey, labels, regions);
