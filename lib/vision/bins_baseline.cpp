@@ -48,7 +48,9 @@ std::vector<auv_bin> find_bins_baseline(const cv::Mat &image, const auv_bin_para
     if (image.empty()) return found;
     const double s = p.scale > 0 ? p.scale : 1.0;
     cv::Mat grey = work_image(image, s);
-    cv::Mat smooth, edges;
+    // Kept between frames, as the project's detector keeps its own: the two
+    // are timed against each other.
+    static thread_local cv::Mat smooth, edges;
     cv::GaussianBlur(grey, smooth, cv::Size(5, 5), 0);
     cv::Canny(smooth, edges, 50, 150, 3, true);
     cv::dilate(edges, edges, cv::Mat());
