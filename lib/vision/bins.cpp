@@ -73,13 +73,15 @@ void edges(const cv::Mat &grey, double k, cv::Mat &dx, cv::Mat &dy, cv::Mat &mag
 }
 
 // The first x from x on where the mask's byte is not `value` (w if none);
-// eight bytes at a time across long stretches.
+// eight bytes at a time, the first differing byte found by its lowest set bit
+// (x86 and ARM Linux are little-endian: the lowest byte comes first).
 int skip_while(const uint8_t *mask, int x, int w, uint8_t value)
 {
+    static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "bytes in a word taken lowest first");
     const uint64_t all = value ? ~uint64_t(0) : 0;
     for (uint64_t word; x + 8 <= w; x += 8) {
         std::memcpy(&word, mask + x, 8);
-        if (word != all) break;
+        if (uint64_t differ = word ^ all) return x + (__builtin_ctzll(differ) >> 3);
     }
     while (x < w && mask[x] == value) x++;
     return x;
@@ -143,8 +145,11 @@ void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &l
     prefix.resize(size_t(w) + 1);
     for (int y = 0; y < h; y++) {
         const uint8_t *g = grey.ptr<uint8_t>(y);
+        // In a local: g's bytes may alias anything, so a sum kept in
+        // prefix[] itself would be read back from memory each pixel.
+        int running = 0;
         prefix[0] = 0;
-        for (int x = 0; x < w; x++) prefix[size_t(x) + 1] = prefix[size_t(x)] + g[x];
+        for (int x = 0; x < w; x++) prefix[size_t(x) + 1] = running += g[x];
         int *l = &labels[size_t(y) * w];
         int edge_from = 0;  // the row's pixels from here to the next run are edge pixels
         for (int i = row_start[size_t(y)]; i < row_start[size_t(y) + 1]; i++) {
