@@ -116,8 +116,10 @@ def tile_hash(ix, iy, salt):
     return ((h ^ (h >> 16)) & 0xFFFF) / 65535.0
 
 
-def floor_colour(px, py, rng, palette, tile, grout, bins, objects, sun, time):
-    """Reflectance (RGB, 0..1) of the floor at world points px, py."""
+def floor_colour(px, py, rng, palette, tile, grout, bins, objects, sun, time, borders=True):
+    """Reflectance (RGB, 0..1) of the floor at world points px, py. With borders False the
+    bins are drawn without their white border (the floor shows there, unshadowed; the
+    shadow's rim beyond the bin stays): the borderless twin of bench/vision/twins.py."""
     ox, oy = rng.uniform(0, tile, 2)
     gx, gy = (px - ox) / tile, (py - oy) / tile
     ix, iy = np.floor(gx).astype(np.int64), np.floor(gy).astype(np.int64)
@@ -134,12 +136,17 @@ def floor_colour(px, py, rng, palette, tile, grout, bins, objects, sun, time):
             refl[in_rect(px, py, c, yaw, length, width)] = colour
         elif kind == "disc":
             refl[(px - c[0]) ** 2 + (py - c[1]) ** 2 <= (length / 2) ** 2] = colour
+    unshadowed = None if borders else refl.copy()
     # Each bin's shadow on the floor: its outline offset away from the sun.
     for c, yaw in bins:
         sc = (c[0] + 0.04 * math.cos(sun), c[1] + 0.04 * math.sin(sun))
         refl[in_rect(px, py, sc, yaw, BIN_L, BIN_W)] *= 0.75
     for c, yaw in bins:
-        refl[in_rect(px, py, c, yaw, BIN_L, BIN_W)] = (0.92, 0.92, 0.91)
+        outline = in_rect(px, py, c, yaw, BIN_L, BIN_W)
+        if borders:
+            refl[outline] = (0.92, 0.92, 0.91)
+        else:  # the floor as it is beside the bin, not the shadow the border stood on
+            refl[outline] = unshadowed[outline]
         refl[in_rect(px, py, c, yaw, BIN_L - 2 * BIN_B, BIN_W - 2 * BIN_B)] = (0.035, 0.035, 0.04)
     return refl
 
@@ -156,7 +163,12 @@ def caustics(px, py, rng, strength, time):
     return 1 - strength * 0.5 + strength * 2.5 * s ** 6
 
 
-def frame(index, seed, out_dir):
+def frame(index, seed, out_dir, borders=True, noise=True):
+    """Draws frame index of the set seed into out_dir and returns its label line. With
+    out_dir None nothing is written and (label line, the image before noise (H x W x 3 RGB,
+    0..255, float), the noise's variance at each pixel and channel) is returned; with
+    borders False the bins have no white border; with noise False the image keeps none
+    (the random draws are the same either way, so the frame is otherwise the same)."""
     rng = np.random.default_rng([seed, index])
     alt = rng.uniform(1.0, 3.5)
     f = rng.uniform(360, 440)
@@ -219,7 +231,7 @@ def frame(index, seed, out_dir):
     d = cam.rays(SS)
     t = -cam.C[2] / np.minimum(d[..., 2], -1e-6)
     refl = floor_colour(cam.C[0] + t * d[..., 0], cam.C[1] + t * d[..., 1], rng, palette,
-                        rng.uniform(0.2, 0.32), rng.uniform(0.006, 0.014), bins, objects, sun, time)
+                        rng.uniform(0.2, 0.32), rng.uniform(0.006, 0.014), bins, objects, sun, time, borders)
     refl = cv2.resize(refl.astype(np.float32), (W, H), interpolation=cv2.INTER_AREA)
     d = rays
     t = -cam.C[2] / np.minimum(d[..., 2], -1e-6)
@@ -278,10 +290,15 @@ def frame(index, seed, out_dir):
                  1.0, 1, cv2.LINE_AA, 4)
         img = cv2.filter2D(img, -1, kern / kern.sum())
     img = np.clip(img, 0, 1) ** (1 / 2.2) * 255
-    img = img + rng.normal(0, 1, img.shape) * np.sqrt(0.3 * img + rng.uniform(1, 16))
+    clean = img
+    gauss = rng.normal(0, 1, img.shape)
+    variance = 0.3 * img + rng.uniform(1, 16)  # shot and read noise
+    if noise:
+        img = img + gauss * np.sqrt(variance)
     bgr = np.clip(img[..., ::-1], 0, 255).astype(np.uint8)
     name = f"frame_{index:04d}.jpg"
-    cv2.imwrite(os.path.join(out_dir, name), bgr, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if out_dir is not None:
+        cv2.imwrite(os.path.join(out_dir, name), bgr, [cv2.IMWRITE_JPEG_QUALITY, quality])
 
     labels = []
     for c, yaw in bins:
@@ -302,9 +319,10 @@ def frame(index, seed, out_dir):
                        "angle_deg": round(math.degrees(math.atan2(corners[0][1] - corners[1][1],
                                                                   corners[0][0] - corners[1][0])), 2),
                        "full": bool(full)})
-    return {"file": name, "altitude": round(alt, 3), "turbidity": round(turbidity, 3),
+    line = {"file": name, "altitude": round(alt, 3), "turbidity": round(turbidity, 3),
             "light": round(light, 3), "palette": str(palette), "cast": str(cast),
             "blur_px": round(max(motion, 2 * defocus), 2), "quality": quality, "bins": labels}
+    return line if out_dir is not None else (line, clean, variance)
 
 
 def main():

@@ -115,3 +115,43 @@ def test_second_renderer_is_deterministic_and_labels_its_conditions(tmp_path):
         for b in l['bins']:
             c = np.array(b['corners_px'])
             assert np.allclose(c.mean(axis=0), b['center_px'], atol=0.05 * np.ptp(c, axis=0).max() + 1)
+
+
+def test_borderless_twin_differs_from_its_frame_only_by_the_borders(tmp_path):
+    """bench/vision/render2.py's twin (what bench/vision/twins.py weighs): the same frame
+    with the bins' white borders left out. It keeps the frame's labels and everything
+    away from the bins (up to the exposure, which follows the frame's mean), and it
+    differs where the borders were; twins.py gives each bin in view its d' and a bin
+    partly out of view none."""
+    import importlib.machinery
+    import os
+    import cv2
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    here = os.path.join(root, 'bench', 'vision')
+    r2 = importlib.machinery.SourceFileLoader('render2_t', os.path.join(here, 'render2.py')).load_module()
+    twins = importlib.machinery.SourceFileLoader('twins_t', os.path.join(here, 'twins.py')).load_module()
+    def one_small_bin(i):  # a frame whose only bin is fully in view, seen from high up
+        line = r2.frame(i, 4, None, noise=False)[0]
+        return len(line['bins']) == 1 and line['bins'][0]['full'] and line['altitude'] > 2.5
+    index = next(i for i in range(60) if one_small_bin(i))
+    written = r2.frame(index, 4, str(tmp_path))
+    line, seen, variance = r2.frame(index, 4, None, noise=False)
+    twin_line, twin, _ = r2.frame(index, 4, None, borders=False, noise=False)
+    assert line == written == twin_line
+    assert seen.shape == twin.shape == variance.shape == (480, 640, 3) and (variance > 0).all()
+    diff = np.abs(np.clip(seen, 0, 255) - np.clip(twin, 0, 255)) @ twins.GREY
+    bin_ = next(b for b in line['bins'] if b['full'])
+    c = np.array(bin_['center_px'])
+
+    def inside(f):
+        m = np.zeros(diff.shape, np.uint8)
+        pts = [c + f * (np.array(p) - c) for p in bin_['corners_px']]
+        cv2.fillConvexPoly(m, np.round(np.array(pts) * 16).astype(np.int32), 1, cv2.LINE_8, 4)
+        return m.astype(bool)
+    band = inside(1.0) & ~inside(0.8)  # the white border is 0.08 of 0.61 across, each side
+    far = ~inside(2.0)
+    assert far.sum() > 100000
+    assert diff[band].mean() > 5 * diff[far].mean() + 1, (diff[band].mean(), diff[far].mean())
+    _, d = twins.detectability(4, index)
+    assert [x is None for x in d] == [not b['full'] for b in line['bins']]
+    assert all(x > 0 for x in d if x is not None)
