@@ -66,6 +66,100 @@ double clamp01(double v)
     return std::min(1.0, std::max(0.0, v));
 }
 
+// Side i's profile across it, from t0 to t1 (working pixels along its outward
+// normal, 0 at the side, negative inside) in half-pixel steps, averaged along
+// the side's middle 70% a working pixel apart: into profile[] (at most 512
+// points; the count in *n). False when fewer than half of the places along the
+// side have the whole profile in the image.
+bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, double t0, double t1,
+                  double profile[512], int *n)
+{
+    cv::Point2d e = q[(i + 1) % 4] - q[i];
+    cv::Point2d normal = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+    const int along = std::max(4, int(norm(e) * 0.7));
+    const int nt = std::min(512, int((t1 - t0) / 0.5) + 1);
+    int used = 0;
+    std::fill(profile, profile + nt, 0.0);
+    for (int k = 0; k < along; k++) {
+        cv::Point2d o = q[i] + e * (0.15 + 0.7 * (k + 0.5) / along);
+        cv::Point2d a = o + normal * t0, b = o + normal * t1;
+        if (std::min(a.x, b.x) < 0 || std::min(a.y, b.y) < 0 || std::max(a.x, b.x) > grey.cols - 2 ||
+            std::max(a.y, b.y) > grey.rows - 2)
+            continue;
+        for (int j = 0; j < nt; j++) {
+            cv::Point2d pt = o + normal * (t0 + 0.5 * j);
+            int x = int(pt.x), y = int(pt.y);
+            double fx = pt.x - x, fy = pt.y - y;
+            const uint8_t *r0 = grey.ptr<uint8_t>(y), *r1 = grey.ptr<uint8_t>(y + 1);
+            profile[j] += (r0[x] * (1 - fx) + r0[x + 1] * fx) * (1 - fy) +
+                          (r1[x] * (1 - fx) + r1[x + 1] * fx) * fy;
+        }
+        used++;
+    }
+    if (used * 2 < along) return false;
+    for (int j = 0; j < nt; j++) profile[j] /= used;
+    *n = nt;
+    return true;
+}
+
+// [14], 3: the border's light under a wide blur. A borderless patch's edge,
+// blurred by any symmetric spread (a Gaussian, the forward scatter's box, a
+// defocus disc, a straight motion blur), is point-symmetric about its half
+// level: at s outside the crossing it stands as far above the middle level as
+// it stands below it at s inside. A white band beside the edge adds its light
+// outside only, however far the blur spreads it. So each side's profile (on
+// the grey before normalisation: CLAHE's mapping is not symmetric) gives
+//   mean over s of (p(e + s) + p(e - s) - 2 M) / (F - D),
+// D the interior's level, F the floor's beyond 3 bands, M halfway, e where the
+// profile crosses M, s up to 2 bands (no further than the profile reaches
+// inside): about 0 for a patch, positive for a bin. The median of the sides
+// seen (false when fewer than two).
+bool border_symmetry(const cv::Mat &plain, const Quad &q, double band, double area2, double *median)
+{
+    double stats[4], profile[512];
+    int seen = 0, n = 0;
+    const double t0 = -2 * band, t1 = 6 * band;
+    for (int i = 0; i < 4; i++) {
+        if (!side_profile(plain, q, i, area2, t0, t1, profile, &n)) continue;
+        auto at = [&](double t) {  // the profile at t, linearly between its points
+            double j = std::min(double(n - 1), std::max(0.0, (t - t0) / 0.5));
+            int j0 = std::min(n - 2, int(j));
+            return profile[j0] + (profile[j0 + 1] - profile[j0]) * (j - j0);
+        };
+        double inside = 0, floor_levels[512];
+        int ni = 0, nf = 0;
+        for (int j = 0; j < n; j++) {
+            double t = t0 + 0.5 * j;
+            if (t <= -1.5 * band) inside += profile[j], ni++;
+            if (t >= 3 * band) floor_levels[nf++] = profile[j];
+        }
+        if (ni == 0 || nf == 0) continue;
+        inside /= ni;
+        std::nth_element(floor_levels, floor_levels + nf / 2, floor_levels + nf);
+        const double floor = floor_levels[nf / 2], middle = (inside + floor) / 2;
+        if (floor - inside < 5) continue;  // no edge to mirror
+        double crossing = 0;
+        bool found = false;
+        for (int j = 0; j + 1 < n && !found; j++)
+            if (profile[j] < middle && profile[j + 1] >= middle) {
+                crossing = t0 + 0.5 * (j + (middle - profile[j]) / (profile[j + 1] - profile[j]));
+                found = true;
+            }
+        if (!found) continue;
+        const double reach = std::min(2 * band, crossing - t0);
+        double sum = 0;
+        int m = 0;
+        for (double d = 0.5; d < reach; d += 0.5, m++) sum += at(crossing + d) + at(crossing - d) - 2 * middle;
+        if (m < 4) continue;
+        stats[seen++] = sum / m / (floor - inside);
+    }
+    if (seen < 2) return false;
+    for (int u = 1; u < seen; u++)  // sorted (insertion: at most 4)
+        for (int v = u; v > 0 && stats[v] < stats[v - 1]; v--) std::swap(stats[v], stats[v - 1]);
+    *median = stats[(seen - 1) / 2];
+    return true;
+}
+
 }  // namespace
 
 cv::Mat work_image(const cv::Mat &image, double scale)
@@ -110,8 +204,8 @@ bool quad_angles(const Quad &q, double angles[4])
     return true;
 }
 
-double bin_model_score(const cv::Mat &grey, const Quad &q, const auv_bin_params &p,
-                       double geometry_score)
+double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
+                       const auv_bin_params &p, double geometry_score)
 {
     double angles[4];
     if (!quad_angles(q, angles)) return 0;
@@ -170,39 +264,17 @@ double bin_model_score(const cv::Mat &grey, const Quad &q, const auv_bin_params 
         // floor's level, and the brightest of a flat stretch is only noise
         // above it). Sides that leave the image are left out; the median step
         // of the sides seen (the lower middle of an even count) must reach
-        // min_border_step.
-        double steps[4];
-        int seen = 0;
+        // min_border_step, or else the border show by its symmetry
+        // (border_symmetry, [14], 3).
+        double steps[4], profile[512];
+        int seen = 0, nt = 0;
         const double reach = 1.5 * band + 1.5, start = 2 * band + 1.5, stop = start + reach;
-        const int nt = int(stop / 0.5) + 1;
-        double profile[512];
         for (int i = 0; i < 4; i++) {
-            cv::Point2d e = q[(i + 1) % 4] - q[i];
-            cv::Point2d n = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
-            const int along = std::max(4, int(norm(e) * 0.7));
-            int used = 0;
-            std::fill(profile, profile + std::min(nt, 512), 0.0);
-            for (int k = 0; k < along; k++) {
-                cv::Point2d o = q[i] + e * (0.15 + 0.7 * (k + 0.5) / along);
-                cv::Point2d far = o + n * stop;
-                if (std::min(o.x, far.x) < 0 || std::min(o.y, far.y) < 0 ||
-                    std::max(o.x, far.x) > grey.cols - 2 || std::max(o.y, far.y) > grey.rows - 2)
-                    continue;
-                for (int j = 0; j < nt && j < 512; j++) {
-                    cv::Point2d pt = o + n * (0.5 * j);
-                    int x = int(pt.x), y = int(pt.y);
-                    double fx = pt.x - x, fy = pt.y - y;
-                    const uint8_t *r0 = grey.ptr<uint8_t>(y), *r1 = grey.ptr<uint8_t>(y + 1);
-                    profile[j] += (r0[x] * (1 - fx) + r0[x + 1] * fx) * (1 - fy) +
-                                  (r1[x] * (1 - fx) + r1[x + 1] * fx) * fy;
-                }
-                used++;
-            }
-            if (used * 2 < along) continue;
+            if (!side_profile(grey, q, i, area2, 0, stop, profile, &nt)) continue;
             double peak = -1, floor_levels[512];
             int m = 0;
-            for (int j = 0; j < nt && j < 512; j++) {
-                double t = 0.5 * j, v = profile[j] / used;
+            for (int j = 0; j < nt; j++) {
+                double t = 0.5 * j, v = profile[j];
                 if (t <= reach) peak = std::max(peak, v);
                 if (t >= start) floor_levels[m++] = v;
             }
@@ -214,7 +286,11 @@ double bin_model_score(const cv::Mat &grey, const Quad &q, const auv_bin_params 
         if (seen >= 2) {
             for (int u = 1; u < seen; u++)  // sorted (insertion: at most 4)
                 for (int v = u; v > 0 && steps[v] < steps[v - 1]; v--) std::swap(steps[v], steps[v - 1]);
-            if (steps[(seen - 1) / 2] < p.min_border_step) return 0;
+            double symmetry;
+            if (steps[(seen - 1) / 2] < p.min_border_step &&
+                !(plain && p.min_border_symmetry > 0 && border_symmetry(*plain, q, band, area2, &symmetry) &&
+                  symmetry >= p.min_border_symmetry))
+                return 0;
         }
     } else if (p.border_profiles > 0) {
         // The border's verification: across each side at six places, the

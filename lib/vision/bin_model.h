@@ -26,9 +26,12 @@ bool quad_angles(const Quad &q, double angles[4]);
 // Checks the bin model on an interior candidate q (work pixels): convex, corner
 // angles, aspect ratio, a dark interior inside a brighter border. Returns the
 // score in (0, 1], or 0 when it is not a bin. geometry_score (0..1) is what the
-// caller knows of the shape's quality (1 when nothing).
-double bin_model_score(const cv::Mat &grey, const Quad &q, const auv_bin_params &p,
-                       double geometry_score);
+// caller knows of the shape's quality (1 when nothing). plain, when not null,
+// is the same image before contrast normalisation (8-bit, the same size), on
+// which a border that fails the step is looked for by its symmetry
+// (min_border_symmetry).
+double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
+                       const auv_bin_params &p, double geometry_score);
 
 // The bin (border included) in the input image's pixels from its interior q in
 // work pixels.

@@ -530,7 +530,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         if (seen < 0.8 * area) continue;
         double fill = r.count / std::max(1.0, seen);
         if (fill < p.min_fill || fill > 1.1) continue;
-        double score = bin_model_score(model, q, p, coverage);
+        double score = bin_model_score(model, &work.level8, q, p, coverage);
         if (score <= 0 || (cut && score < p.min_cut_score)) continue;
         found.push_back(bin_from_interior(q, score, s, p));
     }

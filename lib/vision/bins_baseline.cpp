@@ -71,7 +71,7 @@ std::vector<auv_bin> find_bins_baseline(const cv::Mat &image, const auv_bin_para
         // out to the edge itself. 2 working pixels gave the baseline its best
         // recall on the benchmark (1 to 3 tried).
         q = grown(q, 2.0);
-        double score = bin_model_score(grey, q, p, 1.0);
+        double score = bin_model_score(grey, &grey, q, p, 1.0);
         if (score <= 0) continue;
         found.push_back(bin_from_interior(q, score, s, p));
     }

@@ -86,6 +86,9 @@ typedef struct {
     double max_aspect;
     double min_contrast;     /* grey levels the border must be brighter than the interior */
     double min_border_step;  /* grey levels the border must be brighter than the floor beyond */
+    double min_border_symmetry; /* a border that fails min_border_step passes when its sides'
+                                   profiles lean this far from a blurred plain edge's symmetry
+                                   (share of the edge's contrast; 0: not looked for) */
     double border_profiles;  /* 2: that step from each side's profile averaged along it (its
                                 brightest point against the floor's median beyond), 1: from
                                 single profiles across the sides (the brightest against the

@@ -354,6 +354,44 @@ void faint_border_on_white_tiles(void **)
         fail_msg("a dark rectangle with no border on tiles of level %.0f became a bin", tile);
 }
 
+// A border blurred into its interior's edge (lib/scene's turbid water, beam
+// attenuation 0.9/m, 3 m up, white tiles): the forward scatter spreads the
+// band's light over several band widths, so no step above the floor is left
+// beside the interior, but the blurred edge leans outward where a borderless
+// patch's stays symmetric (min_border_symmetry). The same frame with a patch
+// of the interior's size and no border instead of the bin is not a bin.
+void border_blurred_into_the_edge(void **)
+{
+    auv_pool with_bin = pool_around(), with_patch = pool_around();
+    add_bin(with_bin, 0.1, -0.1, 0.3);
+    auv::scene::Mark patch{};
+    patch.center[0] = 0.1;
+    patch.center[1] = -0.1;
+    patch.yaw = 0.3;
+    patch.length = 0.75;
+    patch.width = 0.45;
+    patch.colour = cv::Scalar(30, 30, 30);
+    View v = down_view(3.0, 0.0);
+    auv::scene::Look look;
+    look.turbidity = 0.9;
+    look.noise = 3;
+    look.time = 12;
+    auto frame = [&](const auv_pool &pool, std::vector<auv::scene::Mark> marks) {
+        auv::scene::Renderer r(pool, 0.004, 5, marks, auv::scene::Palette::WHITE);
+        return r.render(v.cam, v.pos, v.heading, look);
+    };
+    cv::Mat bin = frame(with_bin, {}), no_border = frame(with_patch, {patch});
+    auv_bin_params step_only = params();
+    step_only.min_border_symmetry = 0;
+    if (!auv::vision::find_bins(bin, step_only).empty())
+        fail_msg("the step above the floor found this border: the test no longer tests the symmetry");
+    std::vector<auv_bin> found = auv::vision::find_bins(bin, params());
+    assert_int_equal(found.size(), 1);
+    expect_bin(found, with_bin.bins[0], v, 4.0, 12.0);
+    if (!auv::vision::find_bins(no_border, params()).empty())
+        fail_msg("a dark patch with no border, in the same water, became a bin");
+}
+
 // The baseline finds a plain bin too (it is a real competitor, not a straw man).
 void baseline_finds_a_bin(void **)
 {
@@ -469,7 +507,7 @@ void params_by_name(void **)
         assert_true(auv_bin_params_get(&p, auv_bin_params_name(n), &v));
         n++;
     }
-    assert_int_equal(n, 26);
+    assert_int_equal(n, 27);
 }
 
 // The renderer is deterministic and draws what it is given where it belongs.
@@ -575,6 +613,7 @@ int main(void)
         cmocka_unit_test(tiles_are_not_bins),
         cmocka_unit_test(other_shapes_are_not_bins),
         cmocka_unit_test(faint_border_on_white_tiles),
+        cmocka_unit_test(border_blurred_into_the_edge),
         cmocka_unit_test(baseline_finds_a_bin),
         cmocka_unit_test(grey_and_full_scale),
         cmocka_unit_test(c_api),
