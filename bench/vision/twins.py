@@ -27,6 +27,7 @@ the benchmark generates) and the median d' of the bins it misses.
 """
 import argparse
 import importlib.machinery
+import importlib.util
 import json
 import math
 import os
@@ -36,8 +37,18 @@ import cv2
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-bench = importlib.machinery.SourceFileLoader("vision_bench", os.path.join(HERE, "run")).load_module()
-render2 = importlib.machinery.SourceFileLoader("render2", os.path.join(HERE, "render2.py")).load_module()
+
+
+def load(name, path):
+    """The Python file at path as a module (bench/vision/run has no .py to import it by)."""
+    loader = importlib.machinery.SourceFileLoader(name, path)
+    module = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader))
+    loader.exec_module(module)
+    return module
+
+
+bench = load("vision_bench", os.path.join(HERE, "run"))
+render2 = load("render2", os.path.join(HERE, "render2.py"))
 
 GREY = np.array([0.299, 0.587, 0.114])  # R, G, B: OpenCV's grey
 MARGIN = 1.6  # the bin's outer rectangle grown by this about its centre: the border and its blur

@@ -123,13 +123,14 @@ def test_borderless_twin_differs_from_its_frame_only_by_the_borders(tmp_path):
     away from the bins (up to the exposure, which follows the frame's mean), and it
     differs where the borders were; twins.py gives each bin in view its d' and a bin
     partly out of view none."""
-    import importlib.machinery
+    import importlib.util
     import os
     import cv2
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    here = os.path.join(root, 'bench', 'vision')
-    r2 = importlib.machinery.SourceFileLoader('render2_t', os.path.join(here, 'render2.py')).load_module()
-    twins = importlib.machinery.SourceFileLoader('twins_t', os.path.join(here, 'twins.py')).load_module()
+    spec = importlib.util.spec_from_file_location('twins_t', os.path.join(root, 'bench', 'vision', 'twins.py'))
+    twins = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(twins)
+    r2 = twins.render2
     def one_small_bin(i):  # a frame whose only bin is fully in view, seen from high up
         line = r2.frame(i, 4, None, noise=False)[0]
         return len(line['bins']) == 1 and line['bins'][0]['full'] and line['altitude'] > 2.5
