@@ -66,6 +66,15 @@ double clamp01(double v)
     return std::min(1.0, std::max(0.0, v));
 }
 
+// The median of n values, the lower middle of an even count (n <= 4: sorted
+// by insertion in place).
+double lower_median(double v[], int n)
+{
+    for (int u = 1; u < n; u++)
+        for (int k = u; k > 0 && v[k] < v[k - 1]; k--) std::swap(v[k], v[k - 1]);
+    return v[(n - 1) / 2];
+}
+
 // Side i's profile across it, from t0 to t1 (working pixels along its outward
 // normal, 0 at the side, negative inside) in half-pixel steps, averaged along
 // the side's middle 70% a working pixel apart: into profile[] (at most 512
@@ -154,9 +163,7 @@ bool border_symmetry(const cv::Mat &plain, const Quad &q, double band, double ar
         stats[seen++] = sum / m / (floor - inside);
     }
     if (seen < 2) return false;
-    for (int u = 1; u < seen; u++)  // sorted (insertion: at most 4)
-        for (int v = u; v > 0 && stats[v] < stats[v - 1]; v--) std::swap(stats[v], stats[v - 1]);
-    *median = stats[(seen - 1) / 2];
+    *median = lower_median(stats, seen);
     return true;
 }
 
@@ -284,10 +291,8 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
             }
         }
         if (seen >= 2) {
-            for (int u = 1; u < seen; u++)  // sorted (insertion: at most 4)
-                for (int v = u; v > 0 && steps[v] < steps[v - 1]; v--) std::swap(steps[v], steps[v - 1]);
             double symmetry;
-            if (steps[(seen - 1) / 2] < p.min_border_step &&
+            if (lower_median(steps, seen) < p.min_border_step &&
                 !(plain && p.min_border_symmetry > 0 && border_symmetry(*plain, q, band, area2, &symmetry) &&
                   symmetry >= p.min_border_symmetry))
                 return 0;

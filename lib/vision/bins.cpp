@@ -92,14 +92,15 @@ int skip_while(const uint8_t *mask, int x, int w, uint8_t value)
 // each region's first pixel (as a flood fill started at each unlabelled pixel
 // in turn would number them). Works on runs, a row's stretches of non-edge
 // pixels, joined by union-find to the runs they touch in the row above: a
-// frame holds a few thousand runs against 76800 pixels, so this is about four
-// times quicker than flooding pixel by pixel, with the same labels and sums.
+// frame holds a few thousand runs against 76800 pixels, so this takes well
+// under half the time of flooding pixel by pixel (0.80 -> 0.33 ms a frame,
+// docs/vision.md), with the same labels and sums.
 void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &labels,
                    std::vector<Region> &regions)
 {
     struct Run {
-        int y, x0, x1;  // x1 inclusive
-        int parent;     // union-find: the run's root is its set's first run
+        int x0, x1;  // x1 inclusive; the row is row_start's
+        int parent;  // union-find: the run's root is its set's first run
     };
     static thread_local std::vector<Run> runs;
     static thread_local std::vector<int> label_of, row_start, prefix;
@@ -122,7 +123,7 @@ void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &l
             int x0 = x;
             x = skip_while(e, x, w, 0);
             int me = int(runs.size());
-            runs.push_back({y, x0, x - 1, me});
+            runs.push_back({x0, x - 1, me});
         }
         if (y == 0) continue;
         // Join each run to the runs of the row above that share a column.
