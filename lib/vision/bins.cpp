@@ -191,7 +191,8 @@ float bilinear(const cv::Mat &m, double x, double y)
 
 // The region's star-shaped boundary: along each of n rays from the centre of
 // mass, the last pixel of the region before it leaves for good (another
-// region, or max_band of edge pixels), then the edge itself where the gradient
+// region, or max_band of edge pixels, and the region not met again within
+// max_band further on), then the edge itself where the gradient
 // along the ray peaks (sub-pixel). Rays that leave through the image's side
 // give no point: gap_before[i] tells that rays before point i gave none.
 std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std::vector<Region> &regions,
@@ -212,22 +213,28 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std
     for (int k = 0; k < n; k++) {
         double a = 2 * M_PI * k / n;
         cv::Point2d d(std::cos(a), std::sin(a));
-        double last_in = 0, t = 0;
-        bool closed = false;
+        // stop: where the ray ends, unless the region comes back within
+        // max_band further on: then what lay between was an island (a lit
+        // speck's ring of edges, wider along a ray than max_band, or a speck
+        // of at least min_beyond pixels), not the boundary.
+        double last_in = 0, t = 0, stop = -1;
         for (t = step; t < reach; t += step) {
             int x = int(std::lround(c.x + t * d.x)), y = int(std::lround(c.y + t * d.y));
             if (x < 0 || y < 0 || x >= w || y >= h) break;
             int l = labels[size_t(y) * w + x];
             if (l == r.label) {
                 last_in = t;  // inside again after an edge pixel: a hole, not the boundary
+                stop = -1;
+            } else if (stop >= 0) {
+                if (t - stop > max_band) break;
             } else if (l != EDGE && regions[size_t(l - 1)].count >= min_beyond) {
-                closed = true;  // another region beyond the edge band (not a speck between edges)
-                break;
+                stop = t;  // another region beyond the edge band (not a speck between edges)
             } else if (t - last_in > max_band) {
-                closed = true;  // a wide band: its first max_band still holds the edge
-                break;
+                stop = t;  // a wide band: its first max_band still holds the edge
             }
         }
+        const bool closed = stop >= 0;
+        if (closed) t = stop;
         if (!closed) {  // out through the image's side
             missed = true;
             continue;

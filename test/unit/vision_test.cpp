@@ -354,6 +354,34 @@ void faint_border_on_white_tiles(void **)
         fail_msg("a dark rectangle with no border on tiles of level %.0f became a bin", tile);
 }
 
+// Lit specks (the back-scatter of the envelope's particles) inside the
+// interior: each is a ring of edge pixels, along some rays wider than
+// max_band. A ray that meets the region again beyond such a ring has crossed
+// an island, not the boundary, so the specks do not pull boundary points into
+// the interior and the sides still cover the boundary.
+void lit_specks_inside_the_interior(void **)
+{
+    auv_pool pool = pool_around();
+    View v = down_view(2.0, 0.0);
+    cv::Mat img = render(pool, v, 0.1, 2);
+    cv::Point2f pts[4];
+    auto rect = [&](cv::Size2f size, double level) {
+        cv::RotatedRect({320, 240}, size, 20).points(pts);
+        cv::Point ip[4];
+        for (int i = 0; i < 4; i++) ip[i] = cv::Point(cvRound(pts[i].x), cvRound(pts[i].y));
+        cv::fillConvexPoly(img, ip, 4, cv::Scalar::all(level), cv::LINE_AA);
+    };
+    rect({182, 122}, 240);
+    rect({150, 90}, 30);
+    const cv::Point specks[] = {{326, 246}, {300, 222}, {352, 236}, {290, 262}};
+    for (const cv::Point &c : specks) cv::circle(img, c, 4, cv::Scalar::all(230), -1, cv::LINE_AA);
+    cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
+    std::vector<auv_bin> found = auv::vision::find_bins(img, params());
+    assert_int_equal(found.size(), 1);
+    assert_true(std::hypot(found[0].center_px[0] - 320, found[0].center_px[1] - 240) < 2.0);
+    assert_true(std::fabs(found[0].size_px[0] - 182) < 4 && std::fabs(found[0].size_px[1] - 122) < 4);
+}
+
 // A border blurred into its interior's edge (lib/scene's turbid water, beam
 // attenuation 0.9/m, 3 m up, white tiles): the forward scatter spreads the
 // band's light over several band widths, so no step above the floor is left
@@ -614,6 +642,7 @@ int main(void)
         cmocka_unit_test(other_shapes_are_not_bins),
         cmocka_unit_test(faint_border_on_white_tiles),
         cmocka_unit_test(border_blurred_into_the_edge),
+        cmocka_unit_test(lit_specks_inside_the_interior),
         cmocka_unit_test(baseline_finds_a_bin),
         cmocka_unit_test(grey_and_full_scale),
         cmocka_unit_test(c_api),
