@@ -77,7 +77,10 @@ double lower_median(double v[], int n)
 
 // Side i's profile across it, from t0 to t1 (working pixels along its outward
 // normal, 0 at the side, negative inside) in half-pixel steps, averaged along
-// the side's middle 70% a working pixel apart: into profile[] (at most 512
+// the side's middle 70% a working pixel apart, or at 24 places spread evenly
+// along a longer side (a nearer bin, its border seen in more contrast: on the
+// tuning sets 24 places decide as every pixel did, in less time): into
+// profile[] (at most 512
 // points; the count in *n). False when fewer than half of the places along the
 // side have the whole profile in the image.
 bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, double t0, double t1,
@@ -85,7 +88,7 @@ bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, doubl
 {
     cv::Point2d e = q[(i + 1) % 4] - q[i];
     cv::Point2d normal = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
-    const int along = std::max(4, int(norm(e) * 0.7));
+    const int along = std::max(4, std::min(24, int(norm(e) * 0.7)));
     const int nt = std::min(512, int((t1 - t0) / 0.5) + 1);
     int used = 0;
     std::fill(profile, profile + nt, 0.0);
@@ -212,7 +215,7 @@ bool quad_angles(const Quad &q, double angles[4])
 }
 
 double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
-                       const auv_bin_params &p, double geometry_score)
+                       const auv_bin_params &p, double geometry_score, bool closed)
 {
     double angles[4];
     if (!quad_angles(q, angles)) return 0;
@@ -290,11 +293,14 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
                 steps[seen++] = peak - floor_levels[m / 2];
             }
         }
-        if (seen >= 2) {
+        if (seen >= 2 && lower_median(steps, seen) < p.min_border_step) {
+            // A region the bright ridges closed (bins.cpp) has a border
+            // bright enough to stand as a ridge: it must show the step. The
+            // symmetry is for borders blurred into the interior's edge, which
+            // stand as no ridge.
             double symmetry;
-            if (lower_median(steps, seen) < p.min_border_step &&
-                !(plain && p.min_border_symmetry > 0 && border_symmetry(*plain, q, band, area2, &symmetry) &&
-                  symmetry >= p.min_border_symmetry))
+            if (closed || !(plain && p.min_border_symmetry > 0 && border_symmetry(*plain, q, band, area2, &symmetry) &&
+                            symmetry >= p.min_border_symmetry))
                 return 0;
         }
     } else if (p.border_profiles > 0) {

@@ -87,6 +87,63 @@ int skip_while(const uint8_t *mask, int x, int w, uint8_t value)
     return x;
 }
 
+// [14] Bright ridges as barriers between regions. A gap in an interior's ring
+// of edge pixels (blur, a rope or a dark neighbour against a side) joins it to
+// the white band's middle, which is not an edge, and through the band, where
+// its outer edge is faint (tiles nearly as bright), to the floor: one region
+// many times the interior's size, which is no candidate. Across a side the
+// band is a ridge beside a dark interior. A pixel is taken out of the regions
+// (added to the edge mask for the labelling) when it is brighter than any
+// interior may be (min_level) and, along one direction, brighter by more than
+// step than both pixels r away, one of them no brighter than min_level (the
+// interior), but not so along the perpendicular direction (along the band
+// its neighbours are band too): that keeps out the middles of small tiles and
+// lit specks, bright every way, whose many small regions only cost time. The
+// floor beside a borderless dark patch is no ridge (it rises from the patch
+// and stays), so a patch that leaked stays leaked. blocked = edge | the ridges
+// (in the image's margin of r: edge only); false (nothing written) when r
+// rounds to 0 or the image is too small.
+bool bright_ridges(const cv::Mat &grey, const cv::Mat &edge, double min_level, double r_px, double step,
+                   cv::Mat &blocked)
+{
+    const int r = int(std::lround(r_px)), w = grey.cols, h = grey.rows;
+    if (r < 1 || w <= 2 * r || h <= 2 * r) return false;
+    edge.copyTo(blocked);
+    // Integer thresholds with the same outcome on 8-bit levels: v > min_level
+    // is v > floor(min_level), and v - m > step is v - floor(step) > m.
+    const uint8_t floor_min = uint8_t(std::max(0.0, std::min(255.0, std::floor(min_level))));
+    const uint8_t floor_step = uint8_t(std::max(0.0, std::min(255.0, std::floor(step))));
+    // Sixteen pixels at a time (as a dozen whole-image OpenCV calls, the same
+    // test cost more than the labelling).
+    const cv::v_uint8x16 v_step = cv::v_setall_u8(floor_step), v_min = cv::v_setall_u8(floor_min);
+    for (int y = r; y < h - r; y++) {
+        const uint8_t *c = grey.ptr<uint8_t>(y), *up = grey.ptr<uint8_t>(y - r), *dn = grey.ptr<uint8_t>(y + r);
+        uint8_t *out = blocked.ptr<uint8_t>(y);
+        int x = r;
+        for (; x + 16 <= w - r; x += 16) {
+            const cv::v_uint8x16 v = cv::v_load(c + x), t = v - v_step;  // 8-bit -: saturating
+            // Along one direction: brighter, less the step, than both
+            // neighbours r away, one of which is dark (the interior).
+            auto ridge_along = [&](const uint8_t *a, const uint8_t *b) {
+                const cv::v_uint8x16 va = cv::v_load(a), vb = cv::v_load(b);
+                return (t > cv::v_max(va, vb)) & (cv::v_min(va, vb) <= v_min);
+            };
+            const cv::v_uint8x16 across = ridge_along(c + x - r, c + x + r), down = ridge_along(up + x, dn + x);
+            const cv::v_uint8x16 diag = ridge_along(up + x - r, dn + x + r), anti = ridge_along(up + x + r, dn + x - r);
+            const cv::v_uint8x16 ridge = ((across ^ down) | (diag ^ anti)) & (v > v_min);
+            cv::v_store(out + x, cv::v_load(out + x) | ridge);
+        }
+        for (; x < w - r; x++) {
+            const int t = c[x] - floor_step;
+            auto ridge_along = [&](uint8_t a, uint8_t b) { return t > std::max(a, b) && std::min(a, b) <= floor_min; };
+            const bool across = ridge_along(c[x - r], c[x + r]), down = ridge_along(up[x], dn[x]);
+            const bool diag = ridge_along(up[x - r], dn[x + r]), anti = ridge_along(up[x + r], dn[x - r]);
+            if (c[x] > floor_min && ((across != down) || (diag != anti))) out[x] = 0xff;
+        }
+    }
+    return true;
+}
+
 // Labels the 4-connected regions of non-edge pixels: labels[] is EDGE on edge
 // pixels, else the region's label (1, 2, ...), numbered in the raster order of
 // each region's first pixel (as a flood fill started at each unlabelled pixel
@@ -292,6 +349,57 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std
     return pts;
 }
 
+// Whether the bright ridges closed region r: whether, without them, r would
+// have run on, through a ridge pixel next to it (not an edge pixel, yet
+// labelled EDGE), into more than a tenth as many non-edge pixels again as r
+// holds (a leak: enough to spoil its shape), rather than into a few (a lit
+// speck's middle). A flood over the non-edge pixels outside r from each such
+// pixel, stopped once that many are reached.
+bool closed_by_ridges(const std::vector<int> &labels, const cv::Mat &edge, const Region &r)
+{
+    const int w = edge.cols, h = edge.rows;
+    static thread_local std::vector<int> seen;
+    static thread_local std::vector<int> queue;
+    static thread_local int stamp = 0;
+    if (seen.size() != size_t(w) * h) {
+        seen.assign(size_t(w) * h, 0);
+        stamp = 0;
+    }
+    if (++stamp == 0) {  // wrapped: start the stamps again
+        std::fill(seen.begin(), seen.end(), 0);
+        stamp = 1;
+    }
+    const int budget = std::max(16, r.count / 10);
+    int reached = 0;
+    auto open = [&](int x, int y) {  // a non-edge pixel outside r, not yet reached
+        if (x < 0 || y < 0 || x >= w || y >= h) return false;
+        size_t i = size_t(y) * w + x;
+        return seen[i] != stamp && labels[i] != r.label && !edge.at<uint8_t>(y, x);
+    };
+    for (int y = r.y0; y <= r.y1; y++)
+        for (int x = r.x0; x <= r.x1; x++) {
+            if (labels[size_t(y) * w + x] != r.label) continue;
+            const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+            for (int k = 0; k < 4; k++) {
+                if (!open(nx[k], ny[k]) || labels[size_t(ny[k]) * w + nx[k]] != EDGE) continue;
+                queue.clear();
+                queue.push_back(ny[k] * w + nx[k]);
+                seen[size_t(queue.back())] = stamp;
+                for (size_t head = 0; head < queue.size(); head++) {
+                    if (++reached > budget) return true;
+                    const int qx = queue[head] % w, qy = queue[head] / w;
+                    const int mx[4] = {qx - 1, qx + 1, qx, qx}, my[4] = {qy, qy, qy - 1, qy + 1};
+                    for (int j = 0; j < 4; j++)
+                        if (open(mx[j], my[j])) {
+                            seen[size_t(my[j]) * w + mx[j]] = stamp;
+                            queue.push_back(my[j] * w + mx[j]);
+                        }
+                }
+            }
+        }
+    return false;
+}
+
 // The region's mean on the level image (0 when there is none).
 double level_inside(const cv::Mat &level, const std::vector<int> &labels, const Region &r)
 {
@@ -439,7 +547,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     // The working images, kept between frames (per thread): fresh buffers a
     // frame cost the kernel's new pages, as much as some of the steps.
     struct Work {
-        cv::Mat level8, level, flat, soft, dx, dy, mag, edge, model;
+        cv::Mat level8, level, flat, soft, dx, dy, mag, edge, model, blocked;
     };
     static thread_local Work work;
     cv::Mat grey = work_image(image, s);
@@ -483,9 +591,11 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     const cv::Mat &model = grey;
     static thread_local std::vector<int> labels;
     static thread_local std::vector<Region> regions;
-    label_regions(edge, grey, labels, regions);
-
     const double image_mean = cv::mean(grey)[0];
+    const bool ridges = bright_ridges(grey, edge, p.max_dark_ratio * image_mean, p.ridge_px * s, p.ridge_step,
+                                      work.blocked);
+    label_regions(ridges ? work.blocked : edge, grey, labels, regions);
+
     const double min_area = std::max(16.0, p.min_area * s * s);
     const double max_area = p.max_area * w * h;
     const double max_band = std::max(2.0, p.max_band * s);
@@ -538,7 +648,8 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         if (seen < 0.8 * area) continue;
         double fill = r.count / std::max(1.0, seen);
         if (fill < p.min_fill || fill > 1.1) continue;
-        double score = bin_model_score(model, &work.level8, q, p, coverage);
+        const bool closed = ridges && closed_by_ridges(labels, edge, r);
+        double score = bin_model_score(model, &work.level8, q, p, coverage, closed);
         if (score <= 0 || (cut && score < p.min_cut_score)) continue;
         found.push_back(bin_from_interior(q, score, s, p));
     }

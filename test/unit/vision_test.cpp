@@ -115,6 +115,22 @@ void expect_bin(const std::vector<auv_bin> &found, const auv_pool_bin &truth, co
     assert_true(best->score > 0.3 && best->score <= 1.0);
 }
 
+// A test of one of the detector's rules: the frame's bin is found with the
+// defaults (and checked against its truth) but not with `without` (the rule
+// turned off), so the frame still needs the rule; the same scene with a
+// borderless patch instead of the bin is no bin either way.
+void expect_found_only_with(const cv::Mat &bin, const cv::Mat &patch, const auv_pool_bin &truth, const View &v,
+                            const auv_bin_params &without, const char *rule, double centre_tol, double corner_tol)
+{
+    if (!auv::vision::find_bins(bin, without).empty())
+        fail_msg("the bin was found without %s: the test no longer tests it", rule);
+    std::vector<auv_bin> found = auv::vision::find_bins(bin, params());
+    assert_int_equal(found.size(), 1);
+    expect_bin(found, truth, v, centre_tol, corner_tol);
+    if (!auv::vision::find_bins(patch, params()).empty()) fail_msg("a borderless patch became a bin");
+    if (!auv::vision::find_bins(patch, without).empty()) fail_msg("a borderless patch became a bin without %s", rule);
+}
+
 // The camera model: the image's centre straight below, its top ahead of the
 // vehicle, projection and back-projection inverse of each other.
 void camera_model(void **)
@@ -382,6 +398,41 @@ void lit_specks_inside_the_interior(void **)
     assert_true(std::fabs(found[0].size_px[0] - 182) < 4 && std::fabs(found[0].size_px[1] - 122) < 4);
 }
 
+// Dark bars (lane ropes, path markers) against two of a bin's sides, under the
+// vehicle's shadow, over white tiles: the interior's ring of edges has gaps
+// where a bar meets the border, and through them the interior joins the white
+// band and, past its faint outer edge, the floor. The band is a bright ridge
+// beside the dark interior, so it parts them (ridge_px); without that the bin
+// is lost. The same scene with a borderless patch of the interior's size is
+// no bin either way.
+void bin_touched_by_dark_bars(void **)
+{
+    auv_pool with_bin = pool_around(), with_patch = pool_around();
+    add_bin(with_bin, 0.1, -0.1, 2.49);
+    std::vector<auv::scene::Mark> marks = {{{-0.013, 0.409}, 0.443, 1.39, 0.112, cv::Scalar::all(49)},
+                                           {{-0.355, -0.128}, 1.049, 1.12, 0.245, cv::Scalar::all(57)}};
+    std::vector<auv::scene::Mark> patch_marks = marks;
+    patch_marks.push_back({{0.1, -0.1}, 2.49, 0.75, 0.45, cv::Scalar::all(30)});
+    View v = down_view(2.1, 0.0);
+    auv::scene::Look look;
+    look.noise = 3;
+    look.time = 12;
+    look.motion_blur = 0.73;
+    look.motion_angle = 1.22;
+    look.turbidity = 0.16;
+    look.shadow = 0.45;
+    look.shadow_x = 0.55;
+    look.shadow_y = 0.45;
+    auto frame = [&](const auv_pool &pool, const std::vector<auv::scene::Mark> &m) {
+        auv::scene::Renderer r(pool, 0.004, 5, m, auv::scene::Palette::WHITE);
+        return r.render(v.cam, v.pos, v.heading, look);
+    };
+    auv_bin_params no_ridges = params();
+    no_ridges.ridge_px = 0;
+    expect_found_only_with(frame(with_bin, marks), frame(with_patch, patch_marks), with_bin.bins[0], v, no_ridges,
+                           "the ridges", 3.0, 8.0);
+}
+
 // A border blurred into its interior's edge (lib/scene's turbid water, beam
 // attenuation 0.9/m, 3 m up, white tiles): the forward scatter spreads the
 // band's light over several band widths, so no step above the floor is left
@@ -408,16 +459,10 @@ void border_blurred_into_the_edge(void **)
         auv::scene::Renderer r(pool, 0.004, 5, marks, auv::scene::Palette::WHITE);
         return r.render(v.cam, v.pos, v.heading, look);
     };
-    cv::Mat bin = frame(with_bin, {}), no_border = frame(with_patch, {patch});
     auv_bin_params step_only = params();
     step_only.min_border_symmetry = 0;
-    if (!auv::vision::find_bins(bin, step_only).empty())
-        fail_msg("the step above the floor found this border: the test no longer tests the symmetry");
-    std::vector<auv_bin> found = auv::vision::find_bins(bin, params());
-    assert_int_equal(found.size(), 1);
-    expect_bin(found, with_bin.bins[0], v, 4.0, 12.0);
-    if (!auv::vision::find_bins(no_border, params()).empty())
-        fail_msg("a dark patch with no border, in the same water, became a bin");
+    expect_found_only_with(frame(with_bin, {}), frame(with_patch, {patch}), with_bin.bins[0], v, step_only,
+                           "the symmetry", 4.0, 12.0);
 }
 
 // The baseline finds a plain bin too (it is a real competitor, not a straw man).
@@ -535,7 +580,7 @@ void params_by_name(void **)
         assert_true(auv_bin_params_get(&p, auv_bin_params_name(n), &v));
         n++;
     }
-    assert_int_equal(n, 27);
+    assert_int_equal(n, 29);
 }
 
 // The renderer is deterministic and draws what it is given where it belongs.
@@ -643,6 +688,7 @@ int main(void)
         cmocka_unit_test(faint_border_on_white_tiles),
         cmocka_unit_test(border_blurred_into_the_edge),
         cmocka_unit_test(lit_specks_inside_the_interior),
+        cmocka_unit_test(bin_touched_by_dark_bars),
         cmocka_unit_test(baseline_finds_a_bin),
         cmocka_unit_test(grey_and_full_scale),
         cmocka_unit_test(c_api),
