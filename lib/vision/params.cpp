@@ -50,7 +50,7 @@ void auv_bin_params_default(auv_bin_params *p)
     p->max_band = 12;
     p->min_beyond = 40;
     p->half_level = 1;
-    p->merge_px = 2.0;
+    p->merge_px = 3.0;
     p->min_coverage = 0.75;
     p->min_angle_deg = 70;
     p->max_angle_deg = 110;
