@@ -80,9 +80,8 @@ double lower_median(double v[], int n)
 // the side's middle 70% a working pixel apart, or at 24 places spread evenly
 // along a longer side (a nearer bin, its border seen in more contrast: on the
 // tuning sets 24 places decide as every pixel did, in less time): into
-// profile[] (at most 512
-// points; the count in *n). False when fewer than half of the places along the
-// side have the whole profile in the image.
+// profile[] (at most 512 points; the count in *n). False when fewer than half
+// of the places along the side have the whole profile in the image.
 bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, double t0, double t1,
                   double profile[512], int *n)
 {
@@ -215,8 +214,9 @@ bool quad_angles(const Quad &q, double angles[4])
 }
 
 double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
-                       const auv_bin_params &p, double geometry_score, bool closed)
+                       const auv_bin_params &p, double geometry_score, bool *by_symmetry)
 {
+    if (by_symmetry) *by_symmetry = false;
     double angles[4];
     if (!quad_angles(q, angles)) return 0;
     double worst = 0;
@@ -294,14 +294,11 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
             }
         }
         if (seen >= 2 && lower_median(steps, seen) < p.min_border_step) {
-            // A region the bright ridges closed (bins.cpp) has a border
-            // bright enough to stand as a ridge: it must show the step. The
-            // symmetry is for borders blurred into the interior's edge, which
-            // stand as no ridge.
             double symmetry;
-            if (closed || !(plain && p.min_border_symmetry > 0 && border_symmetry(*plain, q, band, area2, &symmetry) &&
-                            symmetry >= p.min_border_symmetry))
+            if (!(plain && p.min_border_symmetry > 0 && border_symmetry(*plain, q, band, area2, &symmetry) &&
+                  symmetry >= p.min_border_symmetry))
                 return 0;
+            if (by_symmetry) *by_symmetry = true;
         }
     } else if (p.border_profiles > 0) {
         // The border's verification: across each side at six places, the

@@ -29,10 +29,10 @@ bool quad_angles(const Quad &q, double angles[4]);
 // caller knows of the shape's quality (1 when nothing). plain, when not null,
 // is the same image before contrast normalisation (8-bit, the same size), on
 // which a border that fails the step is looked for by its symmetry
-// (min_border_symmetry). closed: the candidate's region was closed by bright
-// ridges (bins.cpp), and its border must show the step (no symmetry).
+// (min_border_symmetry). *by_symmetry, when given, tells whether the border
+// passed by its symmetry alone.
 double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
-                       const auv_bin_params &p, double geometry_score, bool closed = false);
+                       const auv_bin_params &p, double geometry_score, bool *by_symmetry = nullptr);
 
 // The bin (border included) in the input image's pixels from its interior q in
 // work pixels.

@@ -290,12 +290,11 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std
                 stop = t;  // a wide band: its first max_band still holds the edge
             }
         }
-        const bool closed = stop >= 0;
-        if (closed) t = stop;
-        if (!closed) {  // out through the image's side
+        if (stop < 0) {  // out through the image's side
             missed = true;
             continue;
         }
+        t = stop;
         if (!level.empty()) {
             // The edge where the grey level crosses halfway from the interior
             // to the brightest of the band beyond (the border): a blurred step
@@ -648,9 +647,14 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         if (seen < 0.8 * area) continue;
         double fill = r.count / std::max(1.0, seen);
         if (fill < p.min_fill || fill > 1.1) continue;
-        const bool closed = ridges && closed_by_ridges(labels, edge, r);
-        double score = bin_model_score(model, &work.level8, q, p, coverage, closed);
+        bool by_symmetry = false;
+        double score = bin_model_score(model, &work.level8, q, p, coverage, &by_symmetry);
         if (score <= 0 || (cut && score < p.min_cut_score)) continue;
+        // A region the bright ridges closed has a border bright enough to
+        // stand as a ridge: it must show the step. The symmetry is for borders
+        // blurred into the interior's edge, which stand as no ridge. (Asked
+        // only of the few that pass by the symmetry: the flood costs time.)
+        if (by_symmetry && ridges && closed_by_ridges(labels, edge, r)) continue;
         found.push_back(bin_from_interior(q, score, s, p));
     }
     return best_distinct(found);
