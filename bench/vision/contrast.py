@@ -9,25 +9,30 @@ middle, of the border's band (the ring between 0.84 and 0.95 of the outer
 rectangle, inside the white band on all four sides) and of the floor beyond
 (the ring between 1.08 and 1.25), and the pixel noise (the interior's residual
 after a 5x5 median). Each mean is over hundreds to thousands of pixels, so a
-step under 2 grey levels is not the noise hiding a border: the border is not
-in the picture. Printed per condition (the benchmark's buckets): how many bins,
+step under 2 grey levels is not the noise hiding a border: the border does not
+stand above the floor (its light may still be in the frame, spread into the
+interior's blurred edge by the water's forward scatter: bench/vision/twins.py
+measures that). Printed per condition (the benchmark's buckets): how many bins,
 the median border-interior and border-floor steps, the share whose border is
 under 2 and under 5 grey levels above the floor, and, with --build, the share
 the project's detector finds (auv-vision bins, its defaults) and the median
 border-floor step of the bins it misses.
 """
 import argparse
-import importlib.machinery
 import json
 import math
 import os
 import subprocess
+import sys
 
 import cv2
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-bench = importlib.machinery.SourceFileLoader("vision_bench", os.path.join(HERE, "run")).load_module()
+sys.path.insert(0, HERE)  # also when loaded from elsewhere (the tests load twins.py by its path)
+from loader import load  # noqa: E402
+
+bench = load("vision_bench", os.path.join(HERE, "run"))
 
 
 def ring(shape, corners, centre, inner, outer):

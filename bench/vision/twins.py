@@ -26,26 +26,18 @@ detector finds (auv-vision bins, its defaults, on the set's JPEG frames, which
 the benchmark generates) and the median d' of the bins it misses.
 """
 import argparse
-import importlib.machinery
-import importlib.util
 import json
 import math
 import os
 import subprocess
+import sys
 
 import cv2
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def load(name, path):
-    """The Python file at path as a module (bench/vision/run has no .py to import it by)."""
-    loader = importlib.machinery.SourceFileLoader(name, path)
-    module = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader))
-    loader.exec_module(module)
-    return module
-
+sys.path.insert(0, HERE)  # also when loaded from elsewhere (the tests load twins.py by its path)
+from loader import load  # noqa: E402
 
 bench = load("vision_bench", os.path.join(HERE, "run"))
 render2 = load("render2", os.path.join(HERE, "render2.py"))
