@@ -25,7 +25,7 @@ constexpr int EDGE = -1;
 struct Region {
     int label;
     int count;
-    double sum_x, sum_y, sum_grey;
+    double sum_x, sum_y;
     int x0, y0, x1, y1;
 };
 
@@ -151,16 +151,17 @@ bool bright_ridges(const cv::Mat &grey, const cv::Mat &edge, double min_level, d
 // pixels, joined by union-find to the runs they touch in the row above: a
 // frame holds a few thousand runs against 76800 pixels, so this takes well
 // under half the time of flooding pixel by pixel (0.80 -> 0.33 ms a frame,
-// docs/vision.md), with the same labels and sums.
-void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &labels,
-                   std::vector<Region> &regions)
+// docs/vision.md), with the same labels and sums. A region's grey level is
+// not summed here: only the few regions of a candidate's size need it
+// (region_mean).
+void label_regions(const cv::Mat &edge, std::vector<int> &labels, std::vector<Region> &regions)
 {
     struct Run {
         int x0, x1;  // x1 inclusive; the row is row_start's
         int parent;  // union-find: the run's root is its set's first run
     };
     static thread_local std::vector<Run> runs;
-    static thread_local std::vector<int> label_of, row_start, prefix;
+    static thread_local std::vector<int> label_of, row_start;
     const int w = edge.cols, h = edge.rows;
     runs.clear();
     row_start.assign(size_t(h) + 1, 0);
@@ -200,14 +201,7 @@ void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &l
     labels.resize(size_t(w) * h);  // every pixel written below: a run's label, else EDGE
     regions.clear();
     label_of.assign(runs.size(), 0);
-    prefix.resize(size_t(w) + 1);
     for (int y = 0; y < h; y++) {
-        const uint8_t *g = grey.ptr<uint8_t>(y);
-        // In a local: g's bytes may alias anything, so a sum kept in
-        // prefix[] itself would be read back from memory each pixel.
-        int running = 0;
-        prefix[0] = 0;
-        for (int x = 0; x < w; x++) prefix[size_t(x) + 1] = running += g[x];
         int *l = &labels[size_t(y) * w];
         int edge_from = 0;  // the row's pixels from here to the next run are edge pixels
         for (int i = row_start[size_t(y)]; i < row_start[size_t(y) + 1]; i++) {
@@ -217,7 +211,7 @@ void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &l
             int r = root(i), label;
             if (r == i) {
                 label = int(regions.size()) + 1;
-                regions.push_back(Region{label, 0, 0, 0, 0, run.x0, y, run.x1, y});
+                regions.push_back(Region{label, 0, 0, 0, run.x0, y, run.x1, y});
             } else {
                 label = label_of[size_t(r)];
             }
@@ -227,7 +221,6 @@ void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &l
             reg.count += n;
             reg.sum_x += double(run.x0 + run.x1) * n / 2;
             reg.sum_y += double(y) * n;
-            reg.sum_grey += double(prefix[size_t(run.x1) + 1] - prefix[size_t(run.x0)]);
             reg.x0 = std::min(reg.x0, run.x0);
             reg.x1 = std::max(reg.x1, run.x1);
             reg.y1 = y;
@@ -237,12 +230,15 @@ void label_regions(const cv::Mat &edge, const cv::Mat &grey, std::vector<int> &l
     }
 }
 
+// m's value at (x, y), bilinear between its pixels of type T (float, or
+// uint8_t: the same arithmetic on the levels as floats).
+template <typename T>
 float bilinear(const cv::Mat &m, double x, double y)
 {
     int x0 = int(std::floor(x)), y0 = int(std::floor(y));
     if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return 0;
     float fx = float(x - x0), fy = float(y - y0);
-    const float *a = m.ptr<float>(y0), *b = m.ptr<float>(y0 + 1);
+    const T *a = m.ptr<T>(y0), *b = m.ptr<T>(y0 + 1);
     return (a[x0] * (1 - fx) + a[x0 + 1] * fx) * (1 - fy) + (b[x0] * (1 - fx) + b[x0 + 1] * fx) * fy;
 }
 
@@ -303,13 +299,13 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std
             double bright = -1;
             const double far = t + 2 * max_band;
             for (double s = last_in; s <= far; s += step)
-                bright = std::max(bright, double(bilinear(level, c.x + s * d.x, c.y + s * d.y)));
+                bright = std::max(bright, double(bilinear<uint8_t>(level, c.x + s * d.x, c.y + s * d.y)));
             const double half = (inside + bright) / 2;
             bool found = false;
             double prev = -1, at = 0;
             if (bright - inside > 6) {
                 for (double s = std::max(0.0, last_in - max_band); s <= far; s += step) {
-                    double v = double(bilinear(level, c.x + s * d.x, c.y + s * d.y));
+                    double v = double(bilinear<uint8_t>(level, c.x + s * d.x, c.y + s * d.y));
                     if (prev >= 0 && prev < half && v >= half) {
                         at = s - step + step * (half - prev) / std::max(1e-9, v - prev);
                         found = true;
@@ -328,14 +324,14 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std
         // The edge: where the gradient magnitude peaks across the band.
         double best_t = last_in, best = -1;
         for (double s = last_in; s <= t; s += step) {
-            double v = double(bilinear(mag, c.x + s * d.x, c.y + s * d.y));
+            double v = double(bilinear<float>(mag, c.x + s * d.x, c.y + s * d.y));
             if (v > best) {
                 best = v;
                 best_t = s;
             }
         }
-        float before = bilinear(mag, c.x + (best_t - step) * d.x, c.y + (best_t - step) * d.y);
-        float after = bilinear(mag, c.x + (best_t + step) * d.x, c.y + (best_t + step) * d.y);
+        float before = bilinear<float>(mag, c.x + (best_t - step) * d.x, c.y + (best_t - step) * d.y);
+        float after = bilinear<float>(mag, c.x + (best_t + step) * d.x, c.y + (best_t + step) * d.y);
         double den = double(before) - 2 * best + double(after);
         double shift = den < 0 ? 0.5 * (double(before) - double(after)) / den : 0;
         shift = std::max(-0.5, std::min(0.5, shift));
@@ -399,22 +395,18 @@ bool closed_by_ridges(const std::vector<int> &labels, const cv::Mat &edge, const
     return false;
 }
 
-// The region's mean on the level image (0 when there is none).
-double level_inside(const cv::Mat &level, const std::vector<int> &labels, const Region &r)
+// The region's mean on a grey image (8 bits; 0 when the image is empty).
+double region_mean(const cv::Mat &grey, const std::vector<int> &labels, const Region &r)
 {
-    if (level.empty()) return 0;
-    double sum = 0;
-    int n = 0;
+    if (grey.empty()) return 0;
+    long sum = 0;
     for (int y = r.y0; y <= r.y1; y++) {
-        const float *v = level.ptr<float>(y);
-        const int *l = &labels[size_t(y) * size_t(level.cols)];
+        const uint8_t *v = grey.ptr<uint8_t>(y);
+        const int *l = &labels[size_t(y) * size_t(grey.cols)];
         for (int x = r.x0; x <= r.x1; x++)
-            if (l[x] == r.label) {
-                sum += double(v[x]);
-                n++;
-            }
+            if (l[x] == r.label) sum += v[x];
     }
-    return n ? sum / n : 0;
+    return double(sum) / r.count;
 }
 
 double turn_deg(cv::Point2d a, cv::Point2d b)
@@ -546,7 +538,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     // The working images, kept between frames (per thread): fresh buffers a
     // frame cost the kernel's new pages, as much as some of the steps.
     struct Work {
-        cv::Mat level8, level, flat, soft, dx, dy, mag, edge, model, blocked;
+        cv::Mat level8, flat, soft, dx, dy, mag, edge, model, blocked;
     };
     static thread_local Work work;
     cv::Mat grey = work_image(image, s);
@@ -558,8 +550,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     cv::Mat level;
     if (p.half_level > 0) {
         cv::GaussianBlur(grey, work.level8, cv::Size(0, 0), p.half_level * s);
-        work.level8.convertTo(work.level, CV_32F);
-        level = work.level;
+        level = work.level8;
     }
     if (p.clahe_clip > 0) {
         // Contrast normalisation: haze lifts the interior and washes the border
@@ -593,7 +584,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     const double image_mean = cv::mean(grey)[0];
     const bool ridges = bright_ridges(grey, edge, p.max_dark_ratio * image_mean, p.ridge_px * s, p.ridge_step,
                                       work.blocked);
-    label_regions(ridges ? work.blocked : edge, grey, labels, regions);
+    label_regions(ridges ? work.blocked : edge, labels, regions);
 
     const double min_area = std::max(16.0, p.min_area * s * s);
     const double max_area = p.max_area * w * h;
@@ -606,11 +597,11 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         // A region cut by the image's side may still show its four sides (a
         // corner cut off); its candidate must then lie mostly in the image.
         const bool cut = r.x0 == 0 || r.y0 == 0 || r.x1 == w - 1 || r.y1 == h - 1;
-        if (r.sum_grey / r.count > p.max_dark_ratio * image_mean) continue;
+        if (region_mean(grey, labels, r) > p.max_dark_ratio * image_mean) continue;
         // Star-shaped about its centre of mass, or not a bin's interior.
         if (labels[size_t(std::lround(c.y)) * w + size_t(std::lround(c.x))] != r.label) continue;
 
-        std::vector<cv::Point2d> pts = star_boundary(labels, regions, mag, level, level_inside(level, labels, r), r, c, p.rays,
+        std::vector<cv::Point2d> pts = star_boundary(labels, regions, mag, level, region_mean(level, labels, r), r, c, p.rays,
                                                      max_band, min_beyond, gaps);
         if (int(pts.size()) < std::max(8, cut ? p.rays / 2 : p.rays * 3 / 4)) continue;
         std::vector<Segment> segs = merge_collinear(pts, gaps, std::max(0.5, p.merge_px * s));
