@@ -144,25 +144,43 @@ bool bright_ridges(const cv::Mat &grey, const cv::Mat &edge, double min_level, d
     return true;
 }
 
-// Labels the 4-connected regions of non-edge pixels: labels[] is EDGE on edge
-// pixels, else the region's label (1, 2, ...), numbered in the raster order of
-// each region's first pixel (as a flood fill started at each unlabelled pixel
-// in turn would number them). Works on runs, a row's stretches of non-edge
-// pixels, joined by union-find to the runs they touch in the row above: a
-// frame holds a few thousand runs against 76800 pixels, so this takes well
-// under half the time of flooding pixel by pixel (0.80 -> 0.33 ms a frame,
-// docs/vision.md), with the same labels and sums. A region's grey level is
-// not summed here: only the few regions of a candidate's size need it
-// (region_mean).
-void label_regions(const cv::Mat &edge, std::vector<int> &labels, std::vector<Region> &regions)
-{
+// Step 3's labelling: the 4-connected regions of non-edge pixels, numbered
+// (1, 2, ...) in the raster order of each region's first pixel (as a flood
+// fill started at each unlabelled pixel in turn would number them). Works on
+// runs, a row's stretches of non-edge pixels, joined by union-find to the runs
+// they touch in the row above: a frame holds a few thousand runs against
+// 76800 pixels, so this takes well under half the time of flooding pixel by
+// pixel (0.80 -> 0.33 ms a frame, docs/vision.md), with the same labels and
+// sums. Each pixel's label (EDGE on edge pixels) is written a row at a time,
+// when a row is first asked for: writing every pixel's cost more than the
+// union-find, and only the rows around a few candidates are read.
+class Labelling {
+public:
+    void label(const cv::Mat &edge);
+    const std::vector<Region> &regions() const { return regions_; }
+    // The label image (w x h, row-major) with rows y0..y1 (clamped to the
+    // image) written; its other rows may be another frame's.
+    const std::vector<int> &rows(int y0, int y1);
+    // The region's mean on an 8-bit image of the same size, from its runs.
+    double mean(const cv::Mat &grey, const Region &r) const;
+
+private:
     struct Run {
-        int x0, x1;  // x1 inclusive; the row is row_start's
+        int x0, x1;  // x1 inclusive; the row is row_start_'s
         int parent;  // union-find: the run's root is its set's first run
     };
-    static thread_local std::vector<Run> runs;
-    static thread_local std::vector<int> label_of, row_start;
-    const int w = edge.cols, h = edge.rows;
+    std::vector<Run> runs_;
+    std::vector<int> row_start_, label_of_, labels_;
+    std::vector<uint8_t> written_;
+    std::vector<Region> regions_;
+    int w_ = 0, h_ = 0;
+};
+
+void Labelling::label(const cv::Mat &edge)
+{
+    const int w = w_ = edge.cols, h = h_ = edge.rows;
+    std::vector<Run> &runs = runs_;
+    std::vector<int> &row_start = row_start_;
     runs.clear();
     row_start.assign(size_t(h) + 1, 0);
     auto root = [&](int i) {
@@ -198,25 +216,20 @@ void label_regions(const cv::Mat &edge, std::vector<int> &labels, std::vector<Re
     }
     row_start[size_t(h)] = int(runs.size());
 
-    labels.resize(size_t(w) * h);  // every pixel written below: a run's label, else EDGE
-    regions.clear();
-    label_of.assign(runs.size(), 0);
-    for (int y = 0; y < h; y++) {
-        int *l = &labels[size_t(y) * w];
-        int edge_from = 0;  // the row's pixels from here to the next run are edge pixels
+    regions_.clear();
+    label_of_.assign(runs.size(), 0);
+    for (int y = 0; y < h; y++)
         for (int i = row_start[size_t(y)]; i < row_start[size_t(y) + 1]; i++) {
             const Run &run = runs[size_t(i)];
-            std::fill(l + edge_from, l + run.x0, EDGE);
-            edge_from = run.x1 + 1;
             int r = root(i), label;
             if (r == i) {
-                label = int(regions.size()) + 1;
-                regions.push_back(Region{label, 0, 0, 0, run.x0, y, run.x1, y});
+                label = int(regions_.size()) + 1;
+                regions_.push_back(Region{label, 0, 0, 0, run.x0, y, run.x1, y});
             } else {
-                label = label_of[size_t(r)];
+                label = label_of_[size_t(r)];
             }
-            label_of[size_t(i)] = label;
-            Region &reg = regions[size_t(label) - 1];
+            label_of_[size_t(i)] = label;
+            Region &reg = regions_[size_t(label) - 1];
             const int n = run.x1 - run.x0 + 1;
             reg.count += n;
             reg.sum_x += double(run.x0 + run.x1) * n / 2;
@@ -224,10 +237,35 @@ void label_regions(const cv::Mat &edge, std::vector<int> &labels, std::vector<Re
             reg.x0 = std::min(reg.x0, run.x0);
             reg.x1 = std::max(reg.x1, run.x1);
             reg.y1 = y;
-            std::fill(l + run.x0, l + run.x1 + 1, label);
         }
-        std::fill(l + edge_from, l + w, EDGE);
+    labels_.resize(size_t(w) * h);
+    written_.assign(size_t(h), 0);
+}
+
+const std::vector<int> &Labelling::rows(int y0, int y1)
+{
+    for (int y = std::max(0, y0); y <= std::min(h_ - 1, y1); y++) {
+        if (written_[size_t(y)]) continue;
+        int *l = &labels_[size_t(y) * size_t(w_)];
+        std::fill(l, l + w_, EDGE);
+        for (int i = row_start_[size_t(y)]; i < row_start_[size_t(y) + 1]; i++)
+            std::fill(l + runs_[size_t(i)].x0, l + runs_[size_t(i)].x1 + 1, label_of_[size_t(i)]);
+        written_[size_t(y)] = 1;
     }
+    return labels_;
+}
+
+double Labelling::mean(const cv::Mat &grey, const Region &r) const
+{
+    long sum = 0;
+    for (int y = r.y0; y <= r.y1; y++) {
+        const uint8_t *g = grey.ptr<uint8_t>(y);
+        for (int i = row_start_[size_t(y)]; i < row_start_[size_t(y) + 1]; i++) {
+            if (label_of_[size_t(i)] != r.label) continue;
+            for (int x = runs_[size_t(i)].x0; x <= runs_[size_t(i)].x1; x++) sum += g[x];
+        }
+    }
+    return double(sum) / r.count;
 }
 
 // m's value at (x, y), bilinear between its pixels of type T (float, or
@@ -248,8 +286,7 @@ float bilinear(const cv::Mat &m, double x, double y)
 // max_band further on), then the edge itself where the gradient
 // along the ray peaks (sub-pixel). Rays that leave through the image's side
 // give no point: gap_before[i] tells that rays before point i gave none.
-std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std::vector<Region> &regions,
-                                       const cv::Mat &mag, const cv::Mat &level, double inside,
+std::vector<cv::Point2d> star_boundary(Labelling &labelling, const cv::Mat &mag, const cv::Mat &level, double inside,
                                        const Region &r, cv::Point2d c, int n, double max_band,
                                        int min_beyond, std::vector<bool> &gap_before)
 {
@@ -260,6 +297,9 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std
     for (int cx : {r.x0, r.x1})
         for (int cy : {r.y0, r.y1}) reach = std::max(reach, std::hypot(cx - c.x, cy - c.y));
     reach += max_band + 2;
+    // The rays read the labels no further than reach from the centre.
+    const std::vector<int> &labels = labelling.rows(int(std::floor(c.y - reach)) - 1, int(std::ceil(c.y + reach)) + 1);
+    const std::vector<Region> &regions = labelling.regions();
     const double step = 0.5;
     std::vector<cv::Point2d> pts;
     pts.reserve(size_t(n));
@@ -350,7 +390,7 @@ std::vector<cv::Point2d> star_boundary(const std::vector<int> &labels, const std
 // holds (a leak: enough to spoil its shape), rather than into a few (a lit
 // speck's middle). A flood over the non-edge pixels outside r from each such
 // pixel, stopped once that many are reached.
-bool closed_by_ridges(const std::vector<int> &labels, const cv::Mat &edge, const Region &r)
+bool closed_by_ridges(Labelling &labelling, const cv::Mat &edge, const Region &r)
 {
     const int w = edge.cols, h = edge.rows;
     static thread_local std::vector<int> seen;
@@ -365,6 +405,8 @@ bool closed_by_ridges(const std::vector<int> &labels, const cv::Mat &edge, const
         stamp = 1;
     }
     const int budget = std::max(16, r.count / 10);
+    // The flood reads no further than budget + 2 pixels from the region.
+    const std::vector<int> &labels = labelling.rows(r.y0 - budget - 3, r.y1 + budget + 3);
     int reached = 0;
     auto open = [&](int x, int y) {  // a non-edge pixel outside r, not yet reached
         if (x < 0 || y < 0 || x >= w || y >= h) return false;
@@ -393,20 +435,6 @@ bool closed_by_ridges(const std::vector<int> &labels, const cv::Mat &edge, const
             }
         }
     return false;
-}
-
-// The region's mean on a grey image (8 bits; 0 when the image is empty).
-double region_mean(const cv::Mat &grey, const std::vector<int> &labels, const Region &r)
-{
-    if (grey.empty()) return 0;
-    long sum = 0;
-    for (int y = r.y0; y <= r.y1; y++) {
-        const uint8_t *v = grey.ptr<uint8_t>(y);
-        const int *l = &labels[size_t(y) * size_t(grey.cols)];
-        for (int x = r.x0; x <= r.x1; x++)
-            if (l[x] == r.label) sum += v[x];
-    }
-    return double(sum) / r.count;
 }
 
 double turn_deg(cv::Point2d a, cv::Point2d b)
@@ -579,12 +607,12 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         grey = work.model;
     }
     const cv::Mat &model = grey;
-    static thread_local std::vector<int> labels;
-    static thread_local std::vector<Region> regions;
+    static thread_local Labelling labelling;
     const double image_mean = cv::mean(grey)[0];
     const bool ridges = bright_ridges(grey, edge, p.max_dark_ratio * image_mean, p.ridge_px * s, p.ridge_step,
                                       work.blocked);
-    label_regions(ridges ? work.blocked : edge, labels, regions);
+    labelling.label(ridges ? work.blocked : edge);
+    const std::vector<Region> &regions = labelling.regions();
 
     const double min_area = std::max(16.0, p.min_area * s * s);
     const double max_area = p.max_area * w * h;
@@ -597,11 +625,12 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         // A region cut by the image's side may still show its four sides (a
         // corner cut off); its candidate must then lie mostly in the image.
         const bool cut = r.x0 == 0 || r.y0 == 0 || r.x1 == w - 1 || r.y1 == h - 1;
-        if (region_mean(grey, labels, r) > p.max_dark_ratio * image_mean) continue;
+        if (labelling.mean(grey, r) > p.max_dark_ratio * image_mean) continue;
         // Star-shaped about its centre of mass, or not a bin's interior.
-        if (labels[size_t(std::lround(c.y)) * w + size_t(std::lround(c.x))] != r.label) continue;
+        const int cx = int(std::lround(c.x)), cy = int(std::lround(c.y));
+        if (labelling.rows(cy, cy)[size_t(cy) * w + size_t(cx)] != r.label) continue;
 
-        std::vector<cv::Point2d> pts = star_boundary(labels, regions, mag, level, region_mean(level, labels, r), r, c, p.rays,
+        std::vector<cv::Point2d> pts = star_boundary(labelling, mag, level, level.empty() ? 0 : labelling.mean(level, r), r, c, p.rays,
                                                      max_band, min_beyond, gaps);
         if (int(pts.size()) < std::max(8, cut ? p.rays / 2 : p.rays * 3 / 4)) continue;
         std::vector<Segment> segs = merge_collinear(pts, gaps, std::max(0.5, p.merge_px * s));
@@ -645,7 +674,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         // stand as a ridge: it must show the step. The symmetry is for borders
         // blurred into the interior's edge, which stand as no ridge. (Asked
         // only of the few that pass by the symmetry: the flood costs time.)
-        if (by_symmetry && ridges && closed_by_ridges(labels, edge, r)) continue;
+        if (by_symmetry && ridges && closed_by_ridges(labelling, edge, r)) continue;
         found.push_back(bin_from_interior(q, score, s, p));
     }
     return best_distinct(found);
