@@ -181,6 +181,16 @@ void Labelling::label(const cv::Mat &edge)
     const int w = w_ = edge.cols, h = h_ = edge.rows;
     std::vector<Run> &runs = runs_;
     std::vector<int> &row_start = row_start_;
+    // As many runs and regions as a frame of this size can hold (a run and
+    // an edge pixel at least each, across every row), allocated and touched
+    // at the first frame: a noisier frame later in a mission then finds the
+    // memory there, and the process's size does not step up with it.
+    const size_t most = size_t(h) * size_t((w + 1) / 2);
+    if (runs.capacity() < most) {
+        runs.resize(most);
+        label_of_.resize(most);
+        regions_.resize(most);
+    }
     runs.clear();
     row_start.assign(size_t(h) + 1, 0);
     auto root = [&](int i) {
