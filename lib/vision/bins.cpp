@@ -296,7 +296,7 @@ float bilinear(const cv::Mat &m, double x, double y)
 // max_band further on), then the edge itself where the gradient
 // along the ray peaks (sub-pixel). Rays that leave through the image's side
 // give no point: gap_before[i] tells that rays before point i gave none.
-std::vector<cv::Point2d> star_boundary(Labelling &labelling, const cv::Mat &mag, const cv::Mat &level, double inside,
+std::vector<cv::Point2d> star_boundary(Labelling &labelling, const cv::Mat &mag, const cv::Mat &level,
                                        const Region &r, cv::Point2d c, int n, double max_band,
                                        int min_beyond, std::vector<bool> &gap_before)
 {
@@ -310,6 +310,7 @@ std::vector<cv::Point2d> star_boundary(Labelling &labelling, const cv::Mat &mag,
     // The rays read the labels no further than reach from the centre.
     const std::vector<int> &labels = labelling.rows(int(std::floor(c.y - reach)) - 1, int(std::ceil(c.y + reach)) + 1);
     const std::vector<Region> &regions = labelling.regions();
+    const double inside = level.empty() ? 0 : labelling.mean(level, r);  // the interior's half-level grey
     const double step = 0.5;
     std::vector<cv::Point2d> pts;
     pts.reserve(size_t(n));
@@ -640,8 +641,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         const int cx = int(std::lround(c.x)), cy = int(std::lround(c.y));
         if (labelling.rows(cy, cy)[size_t(cy) * w + size_t(cx)] != r.label) continue;
 
-        std::vector<cv::Point2d> pts = star_boundary(labelling, mag, level, level.empty() ? 0 : labelling.mean(level, r), r, c, p.rays,
-                                                     max_band, min_beyond, gaps);
+        std::vector<cv::Point2d> pts = star_boundary(labelling, mag, level, r, c, p.rays, max_band, min_beyond, gaps);
         if (int(pts.size()) < std::max(8, cut ? p.rays / 2 : p.rays * 3 / 4)) continue;
         std::vector<Segment> segs = merge_collinear(pts, gaps, std::max(0.5, p.merge_px * s));
         segs.erase(std::remove_if(segs.begin(), segs.end(), [](const Segment &g) { return g.gap; }),
