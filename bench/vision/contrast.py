@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)  # also when loaded from elsewhere (the tests load twins.py by its path)
+sys.path.insert(0, HERE)  # loader.py beside this file, also when it is loaded by its path (as the tests load twins.py)
 from loader import load  # noqa: E402
 
 bench = load("vision_bench", os.path.join(HERE, "run"))
