@@ -87,6 +87,39 @@ int skip_while(const uint8_t *mask, int x, int w, uint8_t value)
     return x;
 }
 
+// [14] The frame's veil share, on the grey before normalisation: its darkest
+// 0.5% over its median. Back-scatter lays a veil over every pixel; the
+// darkest things in view (a bin's interior, grout, shadows) then read little
+// more than the veil, the median the veil and the floor. About 0.3-0.5 in
+// clear water, 0.65-0.85 in turbid (docs/vision.md, step 4).
+double veil_share(const cv::Mat &grey)
+{
+    static thread_local cv::Mat hist;
+    const int channel = 0, bins = 256;
+    const float range[] = {0, 256};
+    const float *ranges[] = {range};
+    cv::calcHist(&grey, 1, &channel, cv::Mat(), hist, 1, &bins, ranges);
+    const double n = double(grey.total());
+    double seen = 0;
+    int darkest = -1;
+    for (int v = 0; v < bins; v++) {
+        seen += double(hist.at<float>(v));
+        if (darkest < 0 && seen >= 0.005 * n) darkest = v;
+        if (seen >= 0.5 * n) return v > 0 ? double(darkest) / v : 1.0;
+    }
+    return 1.0;
+}
+
+// [14] The brightest an interior may be, as a share of the image's mean:
+// max_dark_ratio, rising to haze_dark_ratio as the veil share goes from
+// haze_low to haze_low + 0.2 (the veil lifts a black interior towards the
+// floor's level; in clear water a grey one stays out).
+double dark_bound(const auv_bin_params &p, double veil)
+{
+    const double t = std::min(1.0, std::max(0.0, (veil - p.haze_low) / 0.2));
+    return p.max_dark_ratio + (p.haze_dark_ratio - p.max_dark_ratio) * t;
+}
+
 // [14] Bright ridges as barriers between regions. A gap in an interior's ring
 // of edge pixels (blur, a rope or a dark neighbour against a side) joins it to
 // the white band's middle, which is not an edge, and through the band, where
@@ -583,6 +616,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     cv::Mat grey = work_image(image, s);
     const int w = grey.cols, h = grey.rows;
     if (w < 16 || h < 16) return found;  // no bin fits
+    const double interior_bound = dark_bound(p, veil_share(grey));
     // The smoothed grey before normalisation, that the boundary's half level
     // is taken on (a crossing halfway between two levels does not move under
     // haze or gain; CLAHE's mapping, changing across the image, would move it).
@@ -620,7 +654,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     const cv::Mat &model = grey;
     static thread_local Labelling labelling;
     const double image_mean = cv::mean(grey)[0];
-    const bool ridges = bright_ridges(grey, edge, p.max_dark_ratio * image_mean, p.ridge_px * s, p.ridge_step,
+    const bool ridges = bright_ridges(grey, edge, interior_bound * image_mean, p.ridge_px * s, p.ridge_step,
                                       work.blocked);
     labelling.label(ridges ? work.blocked : edge);
     const std::vector<Region> &regions = labelling.regions();
@@ -636,7 +670,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         // A region cut by the image's side may still show its four sides (a
         // corner cut off); its candidate must then lie mostly in the image.
         const bool cut = r.x0 == 0 || r.y0 == 0 || r.x1 == w - 1 || r.y1 == h - 1;
-        if (labelling.mean(grey, r) > p.max_dark_ratio * image_mean) continue;
+        if (labelling.mean(grey, r) > interior_bound * image_mean) continue;
         // Star-shaped about its centre of mass, or not a bin's interior.
         const int cx = int(std::lround(c.x)), cy = int(std::lround(c.y));
         if (labelling.rows(cy, cy)[size_t(cy) * w + size_t(cx)] != r.label) continue;

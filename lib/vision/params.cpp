@@ -19,7 +19,7 @@ const Field fields[] = {
     REAL_FIELD(max_area),      {"rays", INT, offsetof(auv_bin_params, rays)},
     REAL_FIELD(max_band),      REAL_FIELD(min_beyond),    REAL_FIELD(half_level),      REAL_FIELD(merge_px),     REAL_FIELD(min_coverage),
     REAL_FIELD(min_angle_deg), REAL_FIELD(max_angle_deg), REAL_FIELD(min_aspect),
-    REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(min_border_symmetry), REAL_FIELD(border_profiles), REAL_FIELD(max_dark_ratio), REAL_FIELD(ridge_px), REAL_FIELD(ridge_step),
+    REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(min_border_symmetry), REAL_FIELD(border_profiles), REAL_FIELD(max_dark_ratio), REAL_FIELD(haze_dark_ratio), REAL_FIELD(haze_low), REAL_FIELD(ridge_px), REAL_FIELD(ridge_step),
     REAL_FIELD(min_fill),      REAL_FIELD(min_cut_score), REAL_FIELD(bin_length),    REAL_FIELD(bin_width),
     REAL_FIELD(bin_border),
 };
@@ -61,6 +61,8 @@ void auv_bin_params_default(auv_bin_params *p)
     p->min_border_symmetry = 0.02;
     p->border_profiles = 2;
     p->max_dark_ratio = 0.6;
+    p->haze_dark_ratio = 0.7;
+    p->haze_low = 0.65;
     p->ridge_px = 10;
     p->ridge_step = 12;
     p->min_fill = 0.6;

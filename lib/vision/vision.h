@@ -94,10 +94,14 @@ typedef struct {
                                 single profiles across the sides (the brightest against the
                                 brightest), 0: from fixed points halfway across the band */
     double max_dark_ratio;   /* interior mean at most this times the image's mean */
+    double haze_dark_ratio;  /* that bound in haze: it rises to this as the frame's veil share
+                                (its darkest 0.5% over its median, before normalisation) goes
+                                from haze_low to haze_low + 0.2 (max_dark_ratio: no rise) */
+    double haze_low;
     double ridge_px;         /* bright ridges (the white band) separate regions: brighter than the
                                 pixels this far to either side (input pixels; 0: off) */
     double ridge_step;       /* by more than this (grey levels, normalised), and brighter than
-                                max_dark_ratio times the image's mean */
+                                an interior may be (max_dark_ratio, in haze haze_dark_ratio) */
     double min_fill;         /* share of the candidate quadrilateral the region fills */
     double min_cut_score;    /* least score of a bin the image's side cuts (a corner out of view) */
     double bin_length;       /* the bin, metres, border included */

@@ -433,13 +433,12 @@ void bin_touched_by_dark_bars(void **)
                            "the ridges", 3.0, 8.0);
 }
 
-// A border blurred into its interior's edge (lib/scene's turbid water, beam
-// attenuation 0.9/m, 3 m up, white tiles): the forward scatter spreads the
-// band's light over several band widths, so no step above the floor is left
-// beside the interior, but the blurred edge leans outward where a borderless
-// patch's stays symmetric (min_border_symmetry). The same frame with a patch
-// of the interior's size and no border instead of the bin is not a bin.
-void border_blurred_into_the_edge(void **)
+// In lib/scene's turbid water (beam attenuation turbidity, 1/m) at altitude
+// over palette's tiles: a bin, and in its place a borderless patch of its
+// interior's size; found by the defaults but not with `without` (the rule
+// turned off), the patch never (expect_found_only_with).
+void expect_turbid_bin_needs(double turbidity, double altitude, auv::scene::Palette palette,
+                             const auv_bin_params &without, const char *rule)
 {
     auv_pool with_bin = pool_around(), with_patch = pool_around();
     add_bin(with_bin, 0.1, -0.1, 0.3);
@@ -450,19 +449,40 @@ void border_blurred_into_the_edge(void **)
     patch.length = 0.75;
     patch.width = 0.45;
     patch.colour = cv::Scalar(30, 30, 30);
-    View v = down_view(3.0, 0.0);
+    View v = down_view(altitude, 0.0);
     auv::scene::Look look;
-    look.turbidity = 0.9;
+    look.turbidity = turbidity;
     look.noise = 3;
     look.time = 12;
     auto frame = [&](const auv_pool &pool, std::vector<auv::scene::Mark> marks) {
-        auv::scene::Renderer r(pool, 0.004, 5, marks, auv::scene::Palette::WHITE);
+        auv::scene::Renderer r(pool, 0.004, 5, marks, palette);
         return r.render(v.cam, v.pos, v.heading, look);
     };
+    expect_found_only_with(frame(with_bin, {}), frame(with_patch, {patch}), with_bin.bins[0], v, without, rule,
+                           4.0, 12.0);
+}
+
+// A border blurred into its interior's edge (0.9/m, 3 m up, white tiles): the
+// forward scatter spreads the band's light over several band widths, so no
+// step above the floor is left beside the interior, but the blurred edge leans
+// outward where a borderless patch's stays symmetric (min_border_symmetry).
+void border_blurred_into_the_edge(void **)
+{
     auv_bin_params step_only = params();
     step_only.min_border_symmetry = 0;
-    expect_found_only_with(frame(with_bin, {}), frame(with_patch, {patch}), with_bin.bins[0], v, step_only,
-                           "the symmetry", 4.0, 12.0);
+    expect_turbid_bin_needs(0.9, 3.0, auv::scene::Palette::WHITE, step_only, "the symmetry");
+}
+
+// A black interior lifted by haze (1/m, 3.5 m up, grey tiles): the veil brings
+// it above 0.6 of the image's mean, the darkness bound of clear water, so it is
+// found only with the bound raised for the frame's veil share
+// (haze_dark_ratio). The grey rectangle of other_shapes_are_not_bins, in clear
+// water, stays out.
+void bin_lifted_by_haze(void **)
+{
+    auv_bin_params clear_bound = params();
+    clear_bound.haze_dark_ratio = clear_bound.max_dark_ratio;
+    expect_turbid_bin_needs(1.0, 3.5, auv::scene::Palette::GREY, clear_bound, "the haze's darkness bound");
 }
 
 // The baseline finds a plain bin too (it is a real competitor, not a straw man).
@@ -580,7 +600,7 @@ void params_by_name(void **)
         assert_true(auv_bin_params_get(&p, auv_bin_params_name(n), &v));
         n++;
     }
-    assert_int_equal(n, 29);
+    assert_int_equal(n, 31);
 }
 
 // The renderer is deterministic and draws what it is given where it belongs.
@@ -687,6 +707,7 @@ int main(void)
         cmocka_unit_test(other_shapes_are_not_bins),
         cmocka_unit_test(faint_border_on_white_tiles),
         cmocka_unit_test(border_blurred_into_the_edge),
+        cmocka_unit_test(bin_lifted_by_haze),
         cmocka_unit_test(lit_specks_inside_the_interior),
         cmocka_unit_test(bin_touched_by_dark_bars),
         cmocka_unit_test(baseline_finds_a_bin),
