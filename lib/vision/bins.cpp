@@ -602,7 +602,27 @@ double area_in_image(const Quad &q, int w, int h)
 
 }  // namespace
 
-std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
+const char *region_fate_name(RegionFate fate)
+{
+    switch (fate) {
+    case RegionFate::TOO_LARGE: return "too large";
+    case RegionFate::TOO_BRIGHT: return "too bright";
+    case RegionFate::NOT_STAR_SHAPED: return "not star-shaped";
+    case RegionFate::FEW_RAYS: return "few rays";
+    case RegionFate::FEW_SIDES: return "few sides";
+    case RegionFate::LOW_COVERAGE: return "coverage";
+    case RegionFate::NO_CORNERS: return "no corners";
+    case RegionFate::CORNERS_FAR: return "corners far";
+    case RegionFate::OUT_OF_VIEW: return "out of view";
+    case RegionFate::LOW_FILL: return "fill";
+    case RegionFate::BIN_MODEL: return "bin model";
+    case RegionFate::CLOSED_BY_RIDGES: return "closed by ridges";
+    case RegionFate::FOUND: return "found";
+    }
+    return "?";
+}
+
+std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, std::vector<RegionTrace> *trace)
 {
     std::vector<auv_bin> found;
     if (image.empty()) return found;
@@ -666,21 +686,41 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
     std::vector<bool> gaps;
     for (const Region &r : regions) {
         cv::Point2d c(r.sum_x / r.count, r.sum_y / r.count);
-        if (r.count < min_area || r.count > max_area) continue;
+        auto record = [&](RegionFate fate) {
+            if (trace)
+                trace->push_back({{(c.x + 0.5) / s - 0.5, (c.y + 0.5) / s - 0.5}, r.count / (s * s), fate});
+        };
+        if (r.count < min_area) continue;
+        if (r.count > max_area) {
+            record(RegionFate::TOO_LARGE);
+            continue;
+        }
         // A region cut by the image's side may still show its four sides (a
         // corner cut off); its candidate must then lie mostly in the image.
         const bool cut = r.x0 == 0 || r.y0 == 0 || r.x1 == w - 1 || r.y1 == h - 1;
-        if (labelling.mean(grey, r) > interior_bound * image_mean) continue;
+        if (labelling.mean(grey, r) > interior_bound * image_mean) {
+            record(RegionFate::TOO_BRIGHT);
+            continue;
+        }
         // Star-shaped about its centre of mass, or not a bin's interior.
         const int cx = int(std::lround(c.x)), cy = int(std::lround(c.y));
-        if (labelling.rows(cy, cy)[size_t(cy) * w + size_t(cx)] != r.label) continue;
+        if (labelling.rows(cy, cy)[size_t(cy) * w + size_t(cx)] != r.label) {
+            record(RegionFate::NOT_STAR_SHAPED);
+            continue;
+        }
 
         std::vector<cv::Point2d> pts = star_boundary(labelling, mag, level, r, c, p.rays, max_band, min_beyond, gaps);
-        if (int(pts.size()) < std::max(8, cut ? p.rays / 2 : p.rays * 3 / 4)) continue;
+        if (int(pts.size()) < std::max(8, cut ? p.rays / 2 : p.rays * 3 / 4)) {
+            record(RegionFate::FEW_RAYS);
+            continue;
+        }
         std::vector<Segment> segs = merge_collinear(pts, gaps, std::max(0.5, p.merge_px * s));
         segs.erase(std::remove_if(segs.begin(), segs.end(), [](const Segment &g) { return g.gap; }),
                    segs.end());
-        if (segs.size() < 4) continue;
+        if (segs.size() < 4) {
+            record(RegionFate::FEW_SIDES);
+            continue;
+        }
         double perimeter = 0;
         for (const Segment &g : segs) perimeter += g.length;
         std::vector<Segment> longest = segs;
@@ -690,7 +730,10 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         double on_sides = 0;
         for (const Segment &g : longest) on_sides += g.length;
         double coverage = on_sides / perimeter;
-        if (coverage < p.min_coverage) continue;
+        if (coverage < p.min_coverage) {
+            record(RegionFate::LOW_COVERAGE);
+            continue;
+        }
         std::sort(longest.begin(), longest.end(),
                   [](const Segment &a, const Segment &b) { return a.first < b.first; });
 
@@ -699,26 +742,45 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p)
         for (int i = 0; i < 4 && ok; i++)
             ok = cross_lines(fit_side(pts, longest[size_t(i)]),
                              fit_side(pts, longest[size_t((i + 1) % 4)]), &q[size_t(i)]);
-        if (!ok) continue;
+        if (!ok) {
+            record(RegionFate::NO_CORNERS);
+            continue;
+        }
         // Each corner near the region: far crossings come from nearly parallel sides.
         double span = std::max(r.x1 - r.x0, r.y1 - r.y0) + 2 * max_band;
         for (const cv::Point2d &v : q)
             if (v.x < r.x0 - span / 4 || v.x > r.x1 + span / 4 || v.y < r.y0 - span / 4 ||
                 v.y > r.y1 + span / 4)
                 ok = false;
-        if (!ok) continue;
+        if (!ok) {
+            record(RegionFate::CORNERS_FAR);
+            continue;
+        }
         double area = quad_area(q), seen = cut ? area_in_image(q, w, h) : area;
-        if (seen < 0.8 * area) continue;
+        if (seen < 0.8 * area) {
+            record(RegionFate::OUT_OF_VIEW);
+            continue;
+        }
         double fill = r.count / std::max(1.0, seen);
-        if (fill < p.min_fill || fill > 1.1) continue;
+        if (fill < p.min_fill || fill > 1.1) {
+            record(RegionFate::LOW_FILL);
+            continue;
+        }
         bool by_symmetry = false;
         double score = bin_model_score(model, &work.level8, q, p, coverage, &by_symmetry);
-        if (score <= 0 || (cut && score < p.min_cut_score)) continue;
+        if (score <= 0 || (cut && score < p.min_cut_score)) {
+            record(RegionFate::BIN_MODEL);
+            continue;
+        }
         // A region the bright ridges closed has a border bright enough to
         // stand as a ridge: it must show the step. The symmetry is for borders
         // blurred into the interior's edge, which stand as no ridge. (Asked
         // only of the few that pass by the symmetry: the flood costs time.)
-        if (by_symmetry && ridges && closed_by_ridges(labelling, edge, r)) continue;
+        if (by_symmetry && ridges && closed_by_ridges(labelling, edge, r)) {
+            record(RegionFate::CLOSED_BY_RIDGES);
+            continue;
+        }
+        record(RegionFate::FOUND);
         found.push_back(bin_from_interior(q, score, s, p));
     }
     return best_distinct(found);

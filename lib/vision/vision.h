@@ -186,8 +186,37 @@ cv::Matx33d camera_matrix(const auv_camera &cam, int width, int height);
 auv_image *wrap(const cv::Mat &m);
 const cv::Mat &mat(const auv_image *img);
 
-/* The project's detector (docs/vision.md). */
-std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p);
+/* What became of a region of an interior's size (min_area and over) in find_bins:
+ * the step that dropped it (docs/vision.md, steps 4 to 8), or FOUND when it passed
+ * them all. */
+enum class RegionFate {
+    TOO_LARGE,         /* over max_area: most often the floor, with a leaked interior in it */
+    TOO_BRIGHT,        /* the darkness bound */
+    NOT_STAR_SHAPED,   /* its centre of mass outside it */
+    FEW_RAYS,          /* too few rays gave a boundary point */
+    FEW_SIDES,         /* fewer than four segments */
+    LOW_COVERAGE,      /* the four longest segments hold too little of the boundary */
+    NO_CORNERS,        /* consecutive sides do not cross */
+    CORNERS_FAR,       /* a corner far outside the region */
+    OUT_OF_VIEW,       /* a cut region's quadrilateral mostly outside the image */
+    LOW_FILL,          /* the region fills too little (or too much) of the quadrilateral */
+    BIN_MODEL,         /* angles, aspect, contrast or border (the bin model) */
+    CLOSED_BY_RIDGES,  /* closed by the bright ridges and passed by the symmetry alone */
+    FOUND,
+};
+/* Its name in words ("bin model", ...). */
+const char *region_fate_name(RegionFate fate);
+struct RegionTrace {
+    double center_px[2];  /* centre of mass, input pixels */
+    double pixels;        /* size, input pixels */
+    RegionFate fate;
+};
+
+/* The project's detector (docs/vision.md). With trace, each region of an
+ * interior's size is added to it with its fate (for the benchmark's account of
+ * where bins are lost; the detections are the same either way). */
+std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p,
+                               std::vector<RegionTrace> *trace = nullptr);
 /* The baseline it is measured against: Canny, findContours, approxPolyDP and an
  * angle check, then the same bin model checks as find_bins. */
 std::vector<auv_bin> find_bins_baseline(const cv::Mat &image, const auv_bin_params &p);

@@ -39,6 +39,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         for (int i = 0; i < n && i < 8; i++)
             if (!(bins[i].score > 0 && bins[i].score <= 1)) abort();
         try {
+            // The trace changes no detection.
+            std::vector<auv::vision::RegionTrace> trace;
+            if (auv::vision::find_bins(m, p, &trace).size() != size_t(n)) abort();
             (void)auv::vision::find_bins_baseline(m, p);
         } catch (const cv::Exception &) {
         }

@@ -49,6 +49,31 @@ def test_json_lines_with_known_answers(bin_path, frames):
         assert found > 0
 
 
+def test_trace_adds_each_regions_fate(bin_path, frames):
+    """--trace: the same detections, and each region of an interior's size with the
+    step that dropped it; every bin found has a region traced as found at its centre."""
+    d, labels = frames
+    files = [d / l['file'] for l in labels]
+    plain = [json.loads(line) for line in run(bin_path, *files).stdout.splitlines()]
+    r = run(bin_path, '--trace', *files)
+    assert r.returncode == 0, r.stderr
+    fates = {'too large', 'too bright', 'not star-shaped', 'few rays', 'few sides', 'coverage', 'no corners',
+             'corners far', 'out of view', 'fill', 'bin model', 'closed by ridges', 'found'}
+    seen = set()
+    for line, before in zip(map(json.loads, r.stdout.splitlines()), plain):
+        assert line['bins'] == before['bins']
+        assert set(line) == {'file', 'bins', 'ms', 'cpu_ms', 'regions'}
+        for g in line['regions']:
+            assert set(g) == {'center_px', 'pixels', 'fate'} and g['fate'] in fates and g['pixels'] >= 1500
+            seen.add(g['fate'])
+        for b in line['bins']:
+            assert any(g['fate'] == 'found' and np.hypot(*np.subtract(g['center_px'], b['center_px'])) < 10
+                       for g in line['regions']), '%s: no region traced as found at %s' % (line['file'], b['center_px'])
+    assert 'found' in seen and len(seen) >= 3, seen
+    r = run(bin_path, '--trace', '--baseline', files[0])
+    assert r.returncode == 64 and r.stdout == '' and '--trace' in r.stderr
+
+
 def test_bad_input_is_named_and_skipped(bin_path, frames, tmp_path):
     d, labels = frames
     junk = tmp_path / 'junk.jpg'

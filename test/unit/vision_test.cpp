@@ -77,6 +77,16 @@ cv::Mat render(const auv_pool &pool, const View &v, double caustics = 0.2, doubl
     return r.render(v.cam, v.pos, v.heading, look);
 }
 
+// A filled rectangle (anti-aliased) at centre, size, rotated deg degrees.
+void fill_rect(cv::Mat &img, cv::Point2f centre, cv::Size2f size, double deg, cv::Scalar colour)
+{
+    cv::Point2f pts[4];
+    cv::RotatedRect(centre, size, float(deg)).points(pts);
+    cv::Point ip[4];
+    for (int i = 0; i < 4; i++) ip[i] = cv::Point(cvRound(pts[i].x), cvRound(pts[i].y));
+    cv::fillConvexPoly(img, ip, 4, colour, cv::LINE_AA);
+}
+
 auv_bin_params params()
 {
     auv_bin_params p;
@@ -291,13 +301,6 @@ void other_shapes_are_not_bins(void **)
     View v = down_view(2.0, 0.0);
     cv::Mat base = render(pool, v, 0.1, 2);
     auv_bin_params p = params();
-    auto rect = [](cv::Mat &m, cv::Point2f c, cv::Size2f s, double deg, cv::Scalar colour) {
-        cv::Point2f pts[4];
-        cv::RotatedRect(c, s, float(deg)).points(pts);
-        cv::Point ip[4];
-        for (int i = 0; i < 4; i++) ip[i] = cv::Point(cvRound(pts[i].x), cvRound(pts[i].y));
-        cv::fillConvexPoly(m, ip, 4, colour, cv::LINE_AA);
-    };
     struct Case {
         const char *what;
         cv::Scalar interior;
@@ -309,8 +312,8 @@ void other_shapes_are_not_bins(void **)
     };
     for (const Case &c : cases) {
         cv::Mat img = base.clone();
-        if (c.outer.width > 0) rect(img, {320, 240}, c.outer, 20, {240, 240, 240});
-        rect(img, {320, 240}, c.inner, 20, c.interior);
+        if (c.outer.width > 0) fill_rect(img, {320, 240}, c.outer, 20, {240, 240, 240});
+        fill_rect(img, {320, 240}, c.inner, 20, c.interior);
         cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
         if (!auv::vision::find_bins(img, p).empty()) fail_msg("%s became a bin", c.what);
     }
@@ -320,13 +323,52 @@ void other_shapes_are_not_bins(void **)
     assert_true(auv::vision::find_bins(img, p).empty());
     // And the same picture with a bin drawn the same way is found.
     img = base.clone();
-    rect(img, {320, 240}, {182, 122}, 20, {240, 240, 240});
-    rect(img, {320, 240}, {150, 90}, 20, {20, 20, 20});
+    fill_rect(img, {320, 240}, {182, 122}, 20, {240, 240, 240});
+    fill_rect(img, {320, 240}, {150, 90}, 20, {20, 20, 20});
     cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
     std::vector<auv_bin> found = auv::vision::find_bins(img, p);
     assert_int_equal(found.size(), 1);
     assert_true(std::hypot(found[0].center_px[0] - 320, found[0].center_px[1] - 240) < 1.0);
     assert_true(std::fabs(found[0].size_px[0] - 182) < 4 && std::fabs(found[0].size_px[1] - 122) < 4);
+}
+
+// The trace names the step that dropped each region of an interior's size,
+// and changes no detection: a bin is found, a black square in a white border
+// fails the bin model (its aspect), a grey rectangle in a white border is too
+// bright.
+void trace_tells_where_regions_were_lost(void **)
+{
+    auv_pool pool = pool_around();
+    View v = down_view(2.0, 0.0);
+    const cv::Mat base = render(pool, v, 0.1, 2);
+    struct Case {
+        cv::Scalar interior;
+        cv::Size2f outer, inner;
+        auv::vision::RegionFate fate;
+    } cases[] = {
+        {{20, 20, 20}, {182, 122}, {150, 90}, auv::vision::RegionFate::FOUND},
+        {{20, 20, 20}, {150, 150}, {120, 120}, auv::vision::RegionFate::BIN_MODEL},
+        {{150, 150, 150}, {182, 122}, {150, 90}, auv::vision::RegionFate::TOO_BRIGHT},
+    };
+    for (const Case &c : cases) {
+        cv::Mat img = base.clone();
+        fill_rect(img, {320, 240}, c.outer, 20, {240, 240, 240});
+        fill_rect(img, {320, 240}, c.inner, 20, c.interior);
+        cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
+        std::vector<auv::vision::RegionTrace> trace;
+        std::vector<auv_bin> traced = auv::vision::find_bins(img, params(), &trace);
+        assert_int_equal(traced.size(), auv::vision::find_bins(img, params()).size());
+        assert_int_equal(traced.size(), c.fate == auv::vision::RegionFate::FOUND ? 1 : 0);
+        const double area = double(c.inner.area());
+        const auv::vision::RegionTrace *at = nullptr;
+        for (const auv::vision::RegionTrace &r : trace)
+            if (std::hypot(r.center_px[0] - 320, r.center_px[1] - 240) < 5 && std::fabs(r.pixels - area) < 0.2 * area)
+                at = &r;
+        if (!at) fail_msg("no region of the interior's size traced at its centre");
+        if (at->fate != c.fate)
+            fail_msg("the interior was traced as %s, not %s", auv::vision::region_fate_name(at->fate),
+                     auv::vision::region_fate_name(c.fate));
+    }
 }
 
 // A border 4 grey levels brighter than the tiles, under sensor noise of 8
@@ -344,15 +386,8 @@ void faint_border_on_white_tiles(void **)
     const double tile = levels[levels.size() * 3 / 4];  // a tile's level, grout left out
     auto draw = [&](bool border) {
         cv::Mat img = base.clone();
-        auto rect = [&](cv::Size2f size, double level) {
-            cv::Point2f pts[4];
-            cv::RotatedRect({320, 240}, size, 20).points(pts);
-            cv::Point ip[4];
-            for (int i = 0; i < 4; i++) ip[i] = cv::Point(cvRound(pts[i].x), cvRound(pts[i].y));
-            cv::fillConvexPoly(img, ip, 4, cv::Scalar::all(level), cv::LINE_AA);
-        };
-        if (border) rect({182, 122}, tile + 4);
-        rect({150, 90}, 30);
+        if (border) fill_rect(img, {320, 240}, {182, 122}, 20, cv::Scalar::all(tile + 4));
+        fill_rect(img, {320, 240}, {150, 90}, 20, cv::Scalar::all(30));
         cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
         cv::Mat noise(img.size(), CV_16SC3);
         cv::RNG rng(7);
@@ -380,15 +415,8 @@ void lit_specks_inside_the_interior(void **)
     auv_pool pool = pool_around();
     View v = down_view(2.0, 0.0);
     cv::Mat img = render(pool, v, 0.1, 2);
-    cv::Point2f pts[4];
-    auto rect = [&](cv::Size2f size, double level) {
-        cv::RotatedRect({320, 240}, size, 20).points(pts);
-        cv::Point ip[4];
-        for (int i = 0; i < 4; i++) ip[i] = cv::Point(cvRound(pts[i].x), cvRound(pts[i].y));
-        cv::fillConvexPoly(img, ip, 4, cv::Scalar::all(level), cv::LINE_AA);
-    };
-    rect({182, 122}, 240);
-    rect({150, 90}, 30);
+    fill_rect(img, {320, 240}, {182, 122}, 20, cv::Scalar::all(240));
+    fill_rect(img, {320, 240}, {150, 90}, 20, cv::Scalar::all(30));
     const cv::Point specks[] = {{326, 246}, {300, 222}, {352, 236}, {290, 262}};
     for (const cv::Point &c : specks) cv::circle(img, c, 4, cv::Scalar::all(230), -1, cv::LINE_AA);
     cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
@@ -705,6 +733,7 @@ int main(void)
         cmocka_unit_test(bin_with_a_corner_cut_off),
         cmocka_unit_test(tiles_are_not_bins),
         cmocka_unit_test(other_shapes_are_not_bins),
+        cmocka_unit_test(trace_tells_where_regions_were_lost),
         cmocka_unit_test(faint_border_on_white_tiles),
         cmocka_unit_test(border_blurred_into_the_edge),
         cmocka_unit_test(bin_lifted_by_haze),

@@ -1,5 +1,5 @@
 // auv-vision: runs the bin detector over image files, one JSON line each.
-//   auv-vision bins [--baseline] [--set NAME=VALUE]... IMAGE...
+//   auv-vision bins [--baseline] [--trace] [--set NAME=VALUE]... IMAGE...
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -16,12 +16,15 @@
 namespace {
 
 const char usage[] =
-    "usage: auv-vision bins [--baseline] [--set NAME=VALUE]... IMAGE...\n"
+    "usage: auv-vision bins [--baseline] [--trace] [--set NAME=VALUE]... IMAGE...\n"
     "  Prints one JSON object a line per image:\n"
     "  {\"file\": NAME, \"bins\": [{\"center_px\": [x, y], \"corners_px\": [[x, y] x4],\n"
     "   \"angle_deg\": A, \"score\": S}, ...], \"ms\": T, \"cpu_ms\": C}\n"
     "  ms: wall time of the detection, cpu_ms: this thread's CPU time for it\n"
     "  --baseline    the OpenCV baseline detector (Canny, findContours, approxPolyDP)\n"
+    "  --trace       (ours) adds \"regions\": [{\"center_px\": [x, y], \"pixels\": N,\n"
+    "                \"fate\": F}, ...]: each region of an interior's size and the step\n"
+    "                that dropped it (\"bin model\", \"too large\", ...) or \"found\"\n"
     "  --set N=V     a detector parameter (docs/vision.md), e.g. --set scale=1\n";
 
 std::string json_string(const char *s)
@@ -51,7 +54,8 @@ double thread_cpu_ms()
     return double(t.tv_sec) * 1e3 + double(t.tv_nsec) / 1e6;
 }
 
-void print_result(const char *file, const std::vector<auv_bin> &bins, double ms, double cpu_ms)
+void print_result(const char *file, const std::vector<auv_bin> &bins, double ms, double cpu_ms,
+                  const std::vector<auv::vision::RegionTrace> *trace)
 {
     std::string line = "{\"file\": " + json_string(file) + ", \"bins\": [";
     char buf[512];
@@ -66,8 +70,19 @@ void print_result(const char *file, const std::vector<auv_bin> &bins, double ms,
                  b.angle * 180.0 / M_PI, b.score);
         line += buf;
     }
-    snprintf(buf, sizeof buf, "], \"ms\": %.3f, \"cpu_ms\": %.3f}", ms, cpu_ms);
+    snprintf(buf, sizeof buf, "], \"ms\": %.3f, \"cpu_ms\": %.3f", ms, cpu_ms);
     line += buf;
+    if (trace) {
+        line += ", \"regions\": [";
+        for (size_t i = 0; i < trace->size(); i++) {
+            const auv::vision::RegionTrace &r = (*trace)[i];
+            snprintf(buf, sizeof buf, "%s{\"center_px\": [%.1f, %.1f], \"pixels\": %.0f, \"fate\": \"%s\"}",
+                     i ? ", " : "", r.center_px[0], r.center_px[1], r.pixels, auv::vision::region_fate_name(r.fate));
+            line += buf;
+        }
+        line += "]";
+    }
+    line += "}";
     puts(line.c_str());
 }
 
@@ -82,11 +97,13 @@ int main(int argc, char **argv)
     }
     auv_bin_params params;
     auv_bin_params_default(&params);
-    bool baseline = false;
+    bool baseline = false, traced = false;
     std::vector<const char *> files;
     for (int i = 2; i < argc; i++) {
         if (strcmp(argv[i], "--baseline") == 0) {
             baseline = true;
+        } else if (strcmp(argv[i], "--trace") == 0) {
+            traced = true;
         } else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) {
             const char *eq = strchr(argv[++i], '=');
             char *end = nullptr;
@@ -105,6 +122,10 @@ int main(int argc, char **argv)
         } else {
             files.push_back(argv[i]);
         }
+    }
+    if (baseline && traced) {
+        fprintf(stderr, "auv-vision: --trace is for our detector, not --baseline\n%s", usage);
+        return 64;
     }
     // One core, as the camera process runs it.
     cv::setNumThreads(1);
@@ -126,9 +147,10 @@ int main(int argc, char **argv)
         int64_t t0 = auv_clock_mono_us();
         double cpu0 = thread_cpu_ms();
         std::vector<auv_bin> bins;
+        std::vector<auv::vision::RegionTrace> trace;
         try {
             bins = baseline ? auv::vision::find_bins_baseline(image, params)
-                            : auv::vision::find_bins(image, params);
+                            : auv::vision::find_bins(image, params, traced ? &trace : nullptr);
         } catch (const cv::Exception &e) {
             fprintf(stderr, "auv-vision: %s: detection failed: %s\n", file, e.err.c_str());
             printf("{\"file\": %s, \"bins\": [], \"error\": \"detection failed\"}\n",
@@ -137,7 +159,7 @@ int main(int argc, char **argv)
             continue;
         }
         double ms = double(auv_clock_mono_us() - t0) / 1000.0;
-        print_result(file, bins, ms, thread_cpu_ms() - cpu0);
+        print_result(file, bins, ms, thread_cpu_ms() - cpu0, traced ? &trace : nullptr);
     }
     fflush(stdout);
     return failed ? 1 : 0;
