@@ -75,6 +75,16 @@ double lower_median(double v[], int n)
     return v[(n - 1) / 2];
 }
 
+// grey's value at pt, bilinear between its pixels (pt at or right of and below
+// (0, 0), with a pixel beyond it either way).
+double bilinear_at(const cv::Mat &grey, cv::Point2d pt)
+{
+    const int x = int(pt.x), y = int(pt.y);
+    const double fx = pt.x - x, fy = pt.y - y;
+    const uint8_t *r0 = grey.ptr<uint8_t>(y), *r1 = grey.ptr<uint8_t>(y + 1);
+    return (r0[x] * (1 - fx) + r0[x + 1] * fx) * (1 - fy) + (r1[x] * (1 - fx) + r1[x + 1] * fx) * fy;
+}
+
 // Side i's profile across it, from t0 to t1 (working pixels along its outward
 // normal, 0 at the side, negative inside) in half-pixel steps, averaged along
 // the side's middle 70% a working pixel apart, or at 24 places spread evenly
@@ -97,14 +107,7 @@ bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, doubl
         if (std::min(a.x, b.x) < 0 || std::min(a.y, b.y) < 0 || std::max(a.x, b.x) > grey.cols - 2 ||
             std::max(a.y, b.y) > grey.rows - 2)
             continue;
-        for (int j = 0; j < nt; j++) {
-            cv::Point2d pt = o + normal * (t0 + 0.5 * j);
-            int x = int(pt.x), y = int(pt.y);
-            double fx = pt.x - x, fy = pt.y - y;
-            const uint8_t *r0 = grey.ptr<uint8_t>(y), *r1 = grey.ptr<uint8_t>(y + 1);
-            profile[j] += (r0[x] * (1 - fx) + r0[x + 1] * fx) * (1 - fy) +
-                          (r1[x] * (1 - fx) + r1[x + 1] * fx) * fy;
-        }
+        for (int j = 0; j < nt; j++) profile[j] += bilinear_at(grey, o + normal * (t0 + 0.5 * j));
         used++;
     }
     if (used * 2 < along) return false;
@@ -212,6 +215,60 @@ bool quad_angles(const Quad &q, double angles[4])
     }
     return true;
 }
+
+namespace {
+
+// The mean depth of dark dips along a line parallel to side i, t working
+// pixels outside it (its middle 70%, a working pixel apart): each sample's
+// shortfall below the median of the 7 around it. A grout line across the line
+// is a dip a few pixels wide; a slow light gradient or a caustic is none.
+// Negative when the line leaves the image.
+double dips_along(const cv::Mat &grey, const Quad &q, int i, double area2, double t)
+{
+    const cv::Point2d e = q[(i + 1) % 4] - q[i];
+    const cv::Point2d normal = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+    const int n = std::min(512, std::max(8, int(norm(e) * 0.7)));
+    double v[512];
+    for (int k = 0; k < n; k++) {
+        const cv::Point2d pt = q[i] + e * (0.15 + 0.7 * (k + 0.5) / n) + normal * t;
+        if (pt.x < 0 || pt.y < 0 || pt.x >= grey.cols - 1 || pt.y >= grey.rows - 1) return -1;
+        v[k] = bilinear_at(grey, pt);
+    }
+    double sum = 0;
+    int m = 0;
+    for (int k = 3; k + 3 < n; k++, m++) {
+        double around[7];
+        std::copy(v + k - 3, v + k + 4, around);
+        std::nth_element(around, around + 3, around + 7);
+        sum += std::max(0.0, around[3] - v[k]);
+    }
+    return m ? sum / m : -1;
+}
+
+// [14], 4: grout through the band. A bin's white band is one piece, with no
+// grout in it; beside a borderless patch the floor's grout lines run up to
+// its edge. Along each side, the dips in the band (lines at 0.35 and 0.65 of
+// its width) against those on the floor beyond (1.5, 2 and 2.5 bands out):
+// true when, over the sides whose floor shows grout (dips of min_floor_grout
+// levels and more; two sides at least), the band's dips are in the median more
+// than max_band_grout times the floor's. Where haze or blur took the grout
+// away, no side shows it and nothing is decided.
+bool grout_through_band(const cv::Mat &grey, const Quad &q, double band, double area2, const auv_bin_params &p)
+{
+    double ratios[4];
+    int seen = 0;
+    for (int i = 0; i < 4; i++) {
+        const double in[2] = {dips_along(grey, q, i, area2, 0.35 * band), dips_along(grey, q, i, area2, 0.65 * band)};
+        const double out[3] = {dips_along(grey, q, i, area2, 1.5 * band), dips_along(grey, q, i, area2, 2 * band),
+                               dips_along(grey, q, i, area2, 2.5 * band)};
+        if (std::min({in[0], in[1], out[0], out[1], out[2]}) < 0) continue;
+        const double floor = (out[0] + out[1] + out[2]) / 3;
+        if (floor >= p.min_floor_grout) ratios[seen++] = (in[0] + in[1]) / 2 / floor;
+    }
+    return seen >= 2 && lower_median(ratios, seen) > p.max_band_grout;
+}
+
+}  // namespace
 
 double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
                        const auv_bin_params &p, double geometry_score, bool *by_symmetry)
@@ -340,6 +397,9 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
     } else if (level_at(grey, beyond, &floor, &floor_median) && light_median - floor_median < p.min_border_step) {
         return 0;
     }
+
+    // Asked last, of the few candidates every other check passed.
+    if (p.max_band_grout > 0 && grout_through_band(grey, q, band, area2, p)) return 0;
 
     double expected = (p.bin_length - 2 * p.bin_border) / inner_width;
     double tol = std::max(p.max_angle_deg - 90, 90 - p.min_angle_deg);

@@ -89,6 +89,10 @@ typedef struct {
     double min_border_symmetry; /* a border that fails min_border_step passes when its sides'
                                    profiles lean this far from a blurred plain edge's symmetry
                                    (share of the edge's contrast; 0: not looked for) */
+    double max_band_grout;   /* grout through the band: the band's dark dips (grout lines) at
+                                most this times the floor's beyond, where the floor shows
+                                them (0: not looked at) */
+    double min_floor_grout;  /* grey levels the floor's dips must reach for that */
     double border_profiles;  /* 2: that step from each side's profile averaged along it (its
                                 brightest point against the floor's median beyond), 1: from
                                 single profiles across the sides (the brightest against the

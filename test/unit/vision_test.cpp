@@ -405,6 +405,44 @@ void faint_border_on_white_tiles(void **)
         fail_msg("a dark rectangle with no border on tiles of level %.0f became a bin", tile);
 }
 
+// Grout through the band: a dark rectangle with no border whose surroundings
+// are lit brighter (the tiles and their grout alike, a quarter brighter: as
+// CLAHE's halo or a patch of light makes them) steps up to a brighter ring as
+// a bin's border does, but the ring's grout lines run up to its edge, where a
+// bin's white band has none. Found as a bin without the grout check, not with
+// it; the same frame with a white band there is a bin either way.
+void grout_through_the_band(void **)
+{
+    auv_pool pool = pool_around();
+    View v = down_view(2.0, 0.0);
+    const cv::Mat base = render(pool, v, 0.1, 2);
+    auto draw = [&](bool band) {
+        cv::Mat img = base.clone();
+        cv::Mat ring(img.size(), CV_8U, cv::Scalar(0));
+        fill_rect(ring, {320, 240}, {182, 122}, 20, cv::Scalar(255));
+        if (band) {
+            img.setTo(cv::Scalar::all(240), ring);
+        } else {
+            cv::Mat lit;
+            img.convertTo(lit, -1, 1.25);
+            lit.copyTo(img, ring);
+        }
+        fill_rect(img, {320, 240}, {150, 90}, 20, cv::Scalar::all(30));
+        cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
+        return img;
+    };
+    auv_bin_params no_grout = params();
+    no_grout.max_band_grout = 0;
+    if (auv::vision::find_bins(draw(false), no_grout).empty())
+        fail_msg("the lit ring passed for no border without the grout check: the test no longer tests it");
+    if (!auv::vision::find_bins(draw(false), params()).empty()) fail_msg("a ring of lit tiles became a bin's border");
+    for (const auv_bin_params &p : {params(), no_grout}) {
+        std::vector<auv_bin> found = auv::vision::find_bins(draw(true), p);
+        assert_int_equal(found.size(), 1);
+        assert_true(std::hypot(found[0].center_px[0] - 320, found[0].center_px[1] - 240) < 2.0);
+    }
+}
+
 // Lit specks (the back-scatter of the envelope's particles) inside the
 // interior: each is a ring of edge pixels, along some rays wider than
 // max_band. A ray that meets the region again beyond such a ring has crossed
@@ -628,7 +666,7 @@ void params_by_name(void **)
         assert_true(auv_bin_params_get(&p, auv_bin_params_name(n), &v));
         n++;
     }
-    assert_int_equal(n, 31);
+    assert_int_equal(n, 33);
 }
 
 // The renderer is deterministic and draws what it is given where it belongs.
@@ -735,6 +773,7 @@ int main(void)
         cmocka_unit_test(other_shapes_are_not_bins),
         cmocka_unit_test(trace_tells_where_regions_were_lost),
         cmocka_unit_test(faint_border_on_white_tiles),
+        cmocka_unit_test(grout_through_the_band),
         cmocka_unit_test(border_blurred_into_the_edge),
         cmocka_unit_test(bin_lifted_by_haze),
         cmocka_unit_test(lit_specks_inside_the_interior),
