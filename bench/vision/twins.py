@@ -94,8 +94,7 @@ def main():
             dets = res[f["file"]]["bins"]
             hits = []
             for t in f["bins"]:
-                c = t["corners_px"]
-                short = min(bench.side(c[k], c[(k + 1) % 4]) for k in range(4))
+                short = bench.short_side(t["corners_px"])
                 hits.append(any(bench.side(x["center_px"], t["center_px"]) < short / 2 for x in dets))
             found.append(hits)
 

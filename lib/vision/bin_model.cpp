@@ -75,6 +75,14 @@ double lower_median(double v[], int n)
     return v[(n - 1) / 2];
 }
 
+// The unit normal of side i (from q[i] to q[i + 1]) pointing out of the
+// quadrilateral, whose doubled signed area is area2 (its winding).
+cv::Point2d outward_normal(const Quad &q, int i, double area2)
+{
+    const cv::Point2d e = q[(i + 1) % 4] - q[i];
+    return unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+}
+
 // grey's value at pt, bilinear between its pixels (pt at or right of and below
 // (0, 0), with a pixel beyond it either way).
 double bilinear_at(const cv::Mat &grey, cv::Point2d pt)
@@ -96,7 +104,7 @@ bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, doubl
                   double profile[512], int *n)
 {
     cv::Point2d e = q[(i + 1) % 4] - q[i];
-    cv::Point2d normal = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+    const cv::Point2d normal = outward_normal(q, i, area2);
     const int along = std::max(4, std::min(24, int(norm(e) * 0.7)));
     const int nt = std::min(512, int((t1 - t0) / 0.5) + 1);
     int used = 0;
@@ -226,7 +234,7 @@ namespace {
 double dips_along(const cv::Mat &grey, const Quad &q, int i, double area2, double t)
 {
     const cv::Point2d e = q[(i + 1) % 4] - q[i];
-    const cv::Point2d normal = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+    const cv::Point2d normal = outward_normal(q, i, area2);
     const int n = std::min(512, std::max(8, int(norm(e) * 0.7)));
     double v[512];
     for (int k = 0; k < n; k++) {
@@ -258,12 +266,15 @@ bool grout_through_band(const cv::Mat &grey, const Quad &q, double band, double 
     double ratios[4];
     int seen = 0;
     for (int i = 0; i < 4; i++) {
-        const double in[2] = {dips_along(grey, q, i, area2, 0.35 * band), dips_along(grey, q, i, area2, 0.65 * band)};
+        // The floor first: where it shows no grout (haze, blur) the band is not read.
         const double out[3] = {dips_along(grey, q, i, area2, 1.5 * band), dips_along(grey, q, i, area2, 2 * band),
                                dips_along(grey, q, i, area2, 2.5 * band)};
-        if (std::min({in[0], in[1], out[0], out[1], out[2]}) < 0) continue;
+        if (std::min({out[0], out[1], out[2]}) < 0) continue;
         const double floor = (out[0] + out[1] + out[2]) / 3;
-        if (floor >= p.min_floor_grout) ratios[seen++] = (in[0] + in[1]) / 2 / floor;
+        if (floor < p.min_floor_grout) continue;
+        const double in[2] = {dips_along(grey, q, i, area2, 0.35 * band), dips_along(grey, q, i, area2, 0.65 * band)};
+        if (std::min(in[0], in[1]) < 0) continue;
+        ratios[seen++] = (in[0] + in[1]) / 2 / floor;
     }
     return seen >= 2 && lower_median(ratios, seen) > p.max_band_grout;
 }
@@ -307,7 +318,7 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
     std::vector<cv::Point2d> border, beyond;
     for (int i = 0; i < 4; i++) {
         cv::Point2d e = q[(i + 1) % 4] - q[i];
-        cv::Point2d n = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+        const cv::Point2d n = outward_normal(q, i, area2);
         for (int k = 1; k <= 6; k++) {
             border.push_back(q[i] + e * (k / 7.0) + n * out);
             beyond.push_back(q[i] + e * (k / 7.0) + n * (band + std::max(1.5, band / 2)));
@@ -367,7 +378,7 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
         const double reach = 1.5 * band + 1.5, start = 2 * band + 1.5, stop = start + reach;
         for (int i = 0; i < 4; i++) {
             cv::Point2d e = q[(i + 1) % 4] - q[i];
-            cv::Point2d n = unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
+            const cv::Point2d n = outward_normal(q, i, area2);
             for (int k = 1; k <= 6; k++) {
                 cv::Point2d o = q[i] + e * (k / 7.0);
                 double peak = -1, floor_peak = -1;
