@@ -133,10 +133,13 @@ bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, doubl
 // the grey before normalisation: CLAHE's mapping is not symmetric) gives
 //   mean over s of (p(e + s) + p(e - s) - 2 M) / (F - D),
 // D the interior's level, F the floor's beyond 3 bands, M halfway, e where the
-// profile crosses M, s up to 2 bands (no further than the profile reaches
-// inside): about 0 for a patch, positive for a bin. The median of the sides
-// seen (false when fewer than two).
-bool border_symmetry(const cv::Mat &plain, const Quad &q, double band, double area2, double *median)
+// profile crosses M, s up to symmetry_reach bands (no further than the profile
+// reaches inside; session 12: one band, where the band's light lies thickest;
+// further out the tiles' shade and texture only add noise): about 0 for a
+// patch, positive for a bin. The median of the sides seen (false when fewer
+// than two).
+bool border_symmetry(const cv::Mat &plain, const Quad &q, double band, double area2, double reach_bands,
+                     double *median)
 {
     double stats[4], profile[512];
     int seen = 0, n = 0;
@@ -168,7 +171,7 @@ bool border_symmetry(const cv::Mat &plain, const Quad &q, double band, double ar
                 found = true;
             }
         if (!found) continue;
-        const double reach = std::min(2 * band, crossing - t0);
+        const double reach = std::min(reach_bands * band, crossing - t0);
         double sum = 0;
         int m = 0;
         for (double d = 0.5; d < reach; d += 0.5, m++) sum += at(crossing + d) + at(crossing - d) - 2 * middle;
@@ -363,7 +366,8 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
         }
         if (seen >= 2 && lower_median(steps, seen) < p.min_border_step) {
             double symmetry;
-            if (!(plain && p.min_border_symmetry > 0 && border_symmetry(*plain, q, band, area2, &symmetry) &&
+            if (!(plain && p.min_border_symmetry > 0 &&
+                  border_symmetry(*plain, q, band, area2, p.symmetry_reach, &symmetry) &&
                   symmetry >= p.min_border_symmetry))
                 return 0;
             if (by_symmetry) *by_symmetry = true;

@@ -89,6 +89,8 @@ typedef struct {
     double min_border_symmetry; /* a border that fails min_border_step passes when its sides'
                                    profiles lean this far from a blurred plain edge's symmetry
                                    (share of the edge's contrast; 0: not looked for) */
+    double symmetry_reach;   /* bands from the edge's half-level crossing over which that
+                                symmetry is summed */
     double max_band_grout;   /* grout through the band: the band's dark dips (grout lines) at
                                 most this times the floor's beyond, where the floor shows
                                 them (0: not looked at) */

@@ -500,18 +500,22 @@ void bin_touched_by_dark_bars(void **)
 }
 
 // In lib/scene's turbid water (beam attenuation turbidity, 1/m) at altitude
-// over palette's tiles: a bin, and in its place a borderless patch of its
-// interior's size; found by the defaults but not with `without` (the rule
-// turned off), the patch never (expect_found_only_with).
-void expect_turbid_bin_needs(double turbidity, double altitude, auv::scene::Palette palette,
-                             const auv_bin_params &without, const char *rule)
+// over palette's tiles: a bin at yaw, and in its place a borderless patch of
+// its interior's size, *with_bin's first bin the truth; seen from *v.
+struct TurbidFrames {
+    cv::Mat bin, patch;
+    auv_pool_bin truth;
+    View v;
+};
+
+TurbidFrames turbid_frames(double turbidity, double altitude, auv::scene::Palette palette, double yaw)
 {
     auv_pool with_bin = pool_around(), with_patch = pool_around();
-    add_bin(with_bin, 0.1, -0.1, 0.3);
+    add_bin(with_bin, 0.1, -0.1, yaw);
     auv::scene::Mark patch{};
     patch.center[0] = 0.1;
     patch.center[1] = -0.1;
-    patch.yaw = 0.3;
+    patch.yaw = yaw;
     patch.length = 0.75;
     patch.width = 0.45;
     patch.colour = cv::Scalar(30, 30, 30);
@@ -524,8 +528,16 @@ void expect_turbid_bin_needs(double turbidity, double altitude, auv::scene::Pale
         auv::scene::Renderer r(pool, 0.004, 5, marks, palette);
         return r.render(v.cam, v.pos, v.heading, look);
     };
-    expect_found_only_with(frame(with_bin, {}), frame(with_patch, {patch}), with_bin.bins[0], v, without, rule,
-                           4.0, 12.0);
+    return {frame(with_bin, {}), frame(with_patch, {patch}), with_bin.bins[0], v};
+}
+
+// Those frames at yaw 0.3: the bin found by the defaults but not with
+// `without` (the rule turned off), the patch never (expect_found_only_with).
+void expect_turbid_bin_needs(double turbidity, double altitude, auv::scene::Palette palette,
+                             const auv_bin_params &without, const char *rule)
+{
+    TurbidFrames f = turbid_frames(turbidity, altitude, palette, 0.3);
+    expect_found_only_with(f.bin, f.patch, f.truth, f.v, without, rule, 4.0, 12.0);
 }
 
 // A border blurred into its interior's edge (0.9/m, 3 m up, white tiles): the
@@ -549,6 +561,25 @@ void bin_lifted_by_haze(void **)
     auv_bin_params clear_bound = params();
     clear_bound.haze_dark_ratio = clear_bound.max_dark_ratio;
     expect_turbid_bin_needs(1.0, 3.5, auv::scene::Palette::GREY, clear_bound, "the haze's darkness bound");
+}
+
+// The symmetry summed over one band from the edge's crossing, not two
+// (symmetry_reach): a borderless patch in water of 0.9/m, 3 m up, over mixed
+// tiles leans outward in the floor's texture beyond the first band, and passed
+// for a bin with two (and the threshold chosen for two, 0.02); the bin beside
+// it is found with one.
+void symmetry_within_a_band(void **)
+{
+    TurbidFrames f = turbid_frames(0.9, 3.0, auv::scene::Palette::MIXED, 1.1);
+    auv_bin_params two_bands = params();
+    two_bands.symmetry_reach = 2;
+    two_bands.min_border_symmetry = 0.02;
+    if (auv::vision::find_bins(f.patch, two_bands).empty())
+        fail_msg("the patch is no bin with two bands either: the test no longer tests the reach");
+    assert_true(auv::vision::find_bins(f.patch, params()).empty());
+    std::vector<auv_bin> found = auv::vision::find_bins(f.bin, params());
+    assert_int_equal(found.size(), 1);
+    expect_bin(found, f.truth, f.v, 4.0, 12.0);
 }
 
 // The baseline finds a plain bin too (it is a real competitor, not a straw man).
@@ -666,7 +697,7 @@ void params_by_name(void **)
         assert_true(auv_bin_params_get(&p, auv_bin_params_name(n), &v));
         n++;
     }
-    assert_int_equal(n, 33);
+    assert_int_equal(n, 34);
 }
 
 // The renderer is deterministic and draws what it is given where it belongs.
@@ -776,6 +807,7 @@ int main(void)
         cmocka_unit_test(grout_through_the_band),
         cmocka_unit_test(border_blurred_into_the_edge),
         cmocka_unit_test(bin_lifted_by_haze),
+        cmocka_unit_test(symmetry_within_a_band),
         cmocka_unit_test(lit_specks_inside_the_interior),
         cmocka_unit_test(bin_touched_by_dark_bars),
         cmocka_unit_test(baseline_finds_a_bin),
