@@ -83,16 +83,6 @@ cv::Point2d outward_normal(const Quad &q, int i, double area2)
     return unit(area2 > 0 ? cv::Point2d(e.y, -e.x) : cv::Point2d(-e.y, e.x));
 }
 
-// grey's value at pt, bilinear between its pixels (pt at or right of and below
-// (0, 0), with a pixel beyond it either way).
-double bilinear_at(const cv::Mat &grey, cv::Point2d pt)
-{
-    const int x = int(pt.x), y = int(pt.y);
-    const double fx = pt.x - x, fy = pt.y - y;
-    const uint8_t *r0 = grey.ptr<uint8_t>(y), *r1 = grey.ptr<uint8_t>(y + 1);
-    return (r0[x] * (1 - fx) + r0[x + 1] * fx) * (1 - fy) + (r1[x] * (1 - fx) + r1[x + 1] * fx) * fy;
-}
-
 // Side i's profile across it, from t0 to t1 (working pixels along its outward
 // normal, 0 at the side, negative inside) in half-pixel steps, averaged along
 // the side's middle 70% a working pixel apart, or at 24 places spread evenly
@@ -115,7 +105,10 @@ bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, doubl
         if (std::min(a.x, b.x) < 0 || std::min(a.y, b.y) < 0 || std::max(a.x, b.x) > grey.cols - 2 ||
             std::max(a.y, b.y) > grey.rows - 2)
             continue;
-        for (int j = 0; j < nt; j++) profile[j] += bilinear_at(grey, o + normal * (t0 + 0.5 * j));
+        for (int j = 0; j < nt; j++) {
+            const cv::Point2d pt = o + normal * (t0 + 0.5 * j);
+            profile[j] += bilinear<uint8_t, double>(grey, pt.x, pt.y);
+        }
         used++;
     }
     if (used * 2 < along) return false;
@@ -243,7 +236,7 @@ double dips_along(const cv::Mat &grey, const Quad &q, int i, double area2, doubl
     for (int k = 0; k < n; k++) {
         const cv::Point2d pt = q[i] + e * (0.15 + 0.7 * (k + 0.5) / n) + normal * t;
         if (pt.x < 0 || pt.y < 0 || pt.x >= grey.cols - 1 || pt.y >= grey.rows - 1) return -1;
-        v[k] = bilinear_at(grey, pt);
+        v[k] = bilinear<uint8_t, double>(grey, pt.x, pt.y);
     }
     double sum = 0;
     int m = 0;

@@ -5,6 +5,7 @@
 #define AUV_VISION_BIN_MODEL_H
 
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -15,6 +16,20 @@ namespace auv {
 namespace vision {
 
 using Quad = std::array<cv::Point2d, 4>;
+
+// m's value at (x, y), bilinear between its pixels of type Pixel (uint8_t or
+// float), in the arithmetic of Acc (the boundary scan's float, the bin model's
+// double: each as it was tuned); 0 where (x, y) has no pixel beyond it either
+// way.
+template <typename Pixel, typename Acc = float>
+Acc bilinear(const cv::Mat &m, double x, double y)
+{
+    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+    if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return 0;
+    const Acc fx = Acc(x - x0), fy = Acc(y - y0);
+    const Pixel *a = m.ptr<Pixel>(y0), *b = m.ptr<Pixel>(y0 + 1);
+    return (a[x0] * (1 - fx) + a[x0 + 1] * fx) * (1 - fy) + (b[x0] * (1 - fx) + b[x0 + 1] * fx) * fy;
+}
 
 // The grey image at the detector's working scale. It lives in a buffer of the
 // calling thread's, valid until its next call: copy it to keep it longer.

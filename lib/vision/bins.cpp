@@ -311,18 +311,6 @@ double Labelling::mean(const cv::Mat &grey, const Region &r) const
     return double(sum) / r.count;
 }
 
-// m's value at (x, y), bilinear between its pixels of type T (float, or
-// uint8_t: the same arithmetic on the levels as floats).
-template <typename T>
-float bilinear(const cv::Mat &m, double x, double y)
-{
-    int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-    if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return 0;
-    float fx = float(x - x0), fy = float(y - y0);
-    const T *a = m.ptr<T>(y0), *b = m.ptr<T>(y0 + 1);
-    return (a[x0] * (1 - fx) + a[x0 + 1] * fx) * (1 - fy) + (b[x0] * (1 - fx) + b[x0 + 1] * fx) * fy;
-}
-
 // The region's star-shaped boundary: along each of n rays from the centre of
 // mass, the last pixel of the region before it leaves for good (another
 // region, or max_band of edge pixels, and the region not met again within
@@ -636,7 +624,9 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
     cv::Mat grey = work_image(image, s);
     const int w = grey.cols, h = grey.rows;
     if (w < 16 || h < 16) return found;  // no bin fits
-    const double interior_bound = dark_bound(p, veil_share(grey));
+    // (The veil's histogram only where the bound can rise with it.)
+    const double interior_bound =
+        p.haze_dark_ratio != p.max_dark_ratio ? dark_bound(p, veil_share(grey)) : p.max_dark_ratio;
     // The smoothed grey before normalisation, that the boundary's half level
     // is taken on (a crossing halfway between two levels does not move under
     // haze or gain; CLAHE's mapping, changing across the image, would move it).
