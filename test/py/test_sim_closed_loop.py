@@ -4,7 +4,9 @@ outcome judged on SIM_TRUTH. At warp 1 and warp 10: the same mission, the same r
 Not warp 20: there the depth loop swung 0.2-0.4 m in 6 of 12 runs on a quiet machine
 (December 2026), where it had held before. The cause is not established; the likely one is
 the wall-clock cost of the DAC module's tick, two Modbus requests since the discrete inputs
-(docs/protocols/dac.md), which at warp 20 makes the depth come too seldom in mission time."""
+(docs/protocols/dac.md), which at warp 20 makes the depth come too seldom in mission time.
+The next day 24 runs of 24 at warp 20 reached and held (12 quiet, 12 beside two busy loops):
+the swing comes and goes with the machine's hour, so warp 20 stays out."""
 import math
 import os
 import subprocess
