@@ -423,7 +423,7 @@ auv_bin bin_from_interior(const Quad &q_work, double score, double scale, const 
 {
     double s = scale > 0 ? scale : 1.0;
     Quad q;
-    for (int i = 0; i < 4; i++) q[i] = (q_work[i] + cv::Point2d(0.5, 0.5)) / s - cv::Point2d(0.5, 0.5);
+    for (int i = 0; i < 4; i++) q[i] = to_input(q_work[i], s);
 
     cv::Point2d c = (q[0] + q[1] + q[2] + q[3]) / 4;
     crossing(q[0], q[2], q[1], q[3], &c);

@@ -31,6 +31,13 @@ Acc bilinear(const cv::Mat &m, double x, double y)
     return (a[x0] * (1 - fx) + a[x0 + 1] * fx) * (1 - fy) + (b[x0] * (1 - fx) + b[x0 + 1] * fx) * fy;
 }
 
+// A working pixel's position in the input image's pixels (scale: the working
+// image's size over the input's; pixel centres at whole numbers in both).
+inline cv::Point2d to_input(cv::Point2d work, double scale)
+{
+    return (work + cv::Point2d(0.5, 0.5)) / scale - cv::Point2d(0.5, 0.5);
+}
+
 // The grey image at the detector's working scale. It lives in a buffer of the
 // calling thread's, valid until its next call: copy it to keep it longer.
 cv::Mat work_image(const cv::Mat &image, double scale);

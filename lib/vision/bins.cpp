@@ -677,8 +677,9 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
     for (const Region &r : regions) {
         cv::Point2d c(r.sum_x / r.count, r.sum_y / r.count);
         auto record = [&](RegionFate fate) {
-            if (trace)
-                trace->push_back({{(c.x + 0.5) / s - 0.5, (c.y + 0.5) / s - 0.5}, r.count / (s * s), fate});
+            if (!trace) return;
+            const cv::Point2d at = to_input(c, s);
+            trace->push_back({{at.x, at.y}, r.count / (s * s), fate});
         };
         if (r.count < min_area) continue;
         if (r.count > max_area) {
