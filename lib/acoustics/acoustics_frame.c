@@ -33,27 +33,19 @@ static void put16(uint8_t *p, unsigned v)
     p[1] = (uint8_t)(v >> 8);
 }
 
-static auv_framing_result reject(int status, size_t k, size_t length)
-{
-    auv_framing_result r = {status, k, length, k + 1, k + 1};
-    return r;
-}
-
 auv_framing_result acoustics_frame_find(const uint8_t *buf, size_t len)
 {
     size_t k = 0;
     for (;;) {
         const uint8_t *p = memchr(buf + k, ACOUSTICS_SYNC0, len - k);
-        if (!p) {
-            auv_framing_result r = {AUV_FRAMING_NEED_MORE, len, 0, len, len};
-            return r;
-        }
+        if (!p)
+            return auv_framing_need_more(len);
         k = (size_t)(p - buf);
         if (k + 1 >= len || buf[k + 1] == ACOUSTICS_SYNC1)
             break;
         k++;
     }
-    auv_framing_result more = {AUV_FRAMING_NEED_MORE, k, 0, k, k};
+    const auv_framing_result more = auv_framing_need_more(k);
     if (len - k < P_NPAIRS + 1)
         return more;
     const uint8_t *h = buf + k;
@@ -61,14 +53,13 @@ auv_framing_result acoustics_frame_find(const uint8_t *buf, size_t len)
     size_t pairs = h[P_NPAIRS];
     if (h[P_VERSION] != ACOUSTICS_VERSION || pairs == 0 || pairs > ACOUSTICS_MAX_PAIRS ||
         n != FIXED_PAYLOAD + PAIR_SIZE * pairs)
-        return reject(AUV_FRAMING_BAD_RECORD, k, 0);
+        return auv_framing_reject(AUV_FRAMING_BAD_RECORD, k, 0);
     size_t total = HEAD + n + CRC_SIZE;
     if (len - k < total)
         return more;
     if (acoustics_crc16(h + P_VERSION, HEAD - P_VERSION + n) != u16le(h + HEAD + n))
-        return reject(AUV_FRAMING_BAD_CHECKSUM, k, total);
-    auv_framing_result r = {AUV_FRAMING_OK, k, total, k + total, k};
-    return r;
+        return auv_framing_reject(AUV_FRAMING_BAD_CHECKSUM, k, total);
+    return auv_framing_ok(k, total);
 }
 
 int acoustics_decode(const uint8_t *pkt, size_t len, acoustics_packet *out)

@@ -38,6 +38,30 @@ typedef struct {
 
 typedef auv_framing_result (*auv_framing_fn)(const uint8_t *buf, size_t len);
 
+/* The results a frame finder gives, each with the bytes it lets the caller
+ * drop. No complete record yet: the first `drop` bytes hold none (garbage). */
+static inline auv_framing_result auv_framing_need_more(size_t drop)
+{
+    auv_framing_result r = {AUV_FRAMING_NEED_MORE, drop, 0, drop, drop};
+    return r;
+}
+
+/* The candidate record at k (`length` bytes when known, else 0) is rejected
+ * with status: the scan resumes one byte later, so a real record that starts
+ * inside the candidate is still found. */
+static inline auv_framing_result auv_framing_reject(int status, size_t k, size_t length)
+{
+    auv_framing_result r = {status, k, length, k + 1, k + 1};
+    return r;
+}
+
+/* A record of `length` bytes at k; the k bytes before it were garbage. */
+static inline auv_framing_result auv_framing_ok(size_t k, size_t length)
+{
+    auv_framing_result r = {AUV_FRAMING_OK, k, length, k + length, k};
+    return r;
+}
+
 /* Larger than the largest record of any protocol here (a PD0 ensemble is at
  * most 65537 bytes), with room for one read. */
 #define AUV_FRAMING_BUFFER (65537u + 8192u)

@@ -18,29 +18,16 @@ uint16_t pd0_checksum(const uint8_t *buf, size_t len)
     return (uint16_t)sum;
 }
 
-static auv_framing_result need_more(size_t drop)
-{
-    auv_framing_result r = {AUV_FRAMING_NEED_MORE, drop, 0, drop, drop};
-    return r;
-}
-
-/* Rejects the candidate at k and resumes the scan one byte later. */
-static auv_framing_result reject(int status, size_t k, size_t length)
-{
-    auv_framing_result r = {status, k, length, k + 1, k + 1};
-    return r;
-}
-
 auv_framing_result pd0_frame_find(const uint8_t *buf, size_t len)
 {
     size_t k = 0;
     for (;;) {
         const uint8_t *p = memchr(buf + k, HEADER_ID, len - k);
         if (!p)
-            return need_more(len);
+            return auv_framing_need_more(len);
         k = (size_t)(p - buf);
         if (k + 1 >= len)
-            return need_more(k); /* a lone 7F at the end may begin a header */
+            return auv_framing_need_more(k); /* a lone 7F at the end may begin a header */
         if (buf[k + 1] == HEADER_ID)
             break;
         k++;
@@ -48,29 +35,28 @@ auv_framing_result pd0_frame_find(const uint8_t *buf, size_t len)
     /* Header: 7F 7F, u16 byte count (checksum excluded), spare, number of
      * data types, then one u16 offset per data type. */
     if (len - k < 6)
-        return need_more(k);
+        return auv_framing_need_more(k);
     const uint8_t *h = buf + k;
     size_t nbytes = u16le(h + 2);
     size_t ntypes = h[5];
     size_t header_len = 6 + 2 * ntypes;
     if (ntypes == 0 || ntypes > PD0_MAX_DATA_TYPES || nbytes < header_len + 2)
-        return reject(AUV_FRAMING_BAD_RECORD, k, 0);
+        return auv_framing_reject(AUV_FRAMING_BAD_RECORD, k, 0);
     if (len - k < header_len + 2)
-        return need_more(k);
+        return auv_framing_need_more(k);
     /* The fixed leader comes right after the offsets; every block starts
      * inside the ensemble. These reject most false syncs before waiting for
      * a byte count that may be tens of kilobytes of garbage. */
     if (u16le(h + 6) != header_len || u16le(h + header_len) != PD0_ID_FIXED_LEADER)
-        return reject(AUV_FRAMING_BAD_RECORD, k, 0);
+        return auv_framing_reject(AUV_FRAMING_BAD_RECORD, k, 0);
     for (size_t i = 0; i < ntypes; i++) {
         size_t off = u16le(h + 6 + 2 * i);
         if (off < header_len || off + 2 > nbytes)
-            return reject(AUV_FRAMING_BAD_RECORD, k, 0);
+            return auv_framing_reject(AUV_FRAMING_BAD_RECORD, k, 0);
     }
     if (len - k < nbytes + 2)
-        return need_more(k);
+        return auv_framing_need_more(k);
     if (pd0_checksum(h, nbytes) != u16le(h + nbytes))
-        return reject(AUV_FRAMING_BAD_CHECKSUM, k, nbytes + 2);
-    auv_framing_result r = {AUV_FRAMING_OK, k, nbytes + 2, k + nbytes + 2, k};
-    return r;
+        return auv_framing_reject(AUV_FRAMING_BAD_CHECKSUM, k, nbytes + 2);
+    return auv_framing_ok(k, nbytes + 2);
 }
