@@ -501,7 +501,8 @@ void bin_touched_by_dark_bars(void **)
 
 // In lib/scene's turbid water (beam attenuation turbidity, 1/m) at altitude
 // over palette's tiles: a bin at yaw, and in its place a borderless patch of
-// its interior's size, *with_bin's first bin the truth; seen from *v.
+// its interior's size; truth is the bin as placed in the pool, v the view both
+// frames are seen from.
 struct TurbidFrames {
     cv::Mat bin, patch;
     auv_pool_bin truth;
