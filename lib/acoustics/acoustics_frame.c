@@ -22,11 +22,6 @@ uint16_t acoustics_crc16(const uint8_t *data, size_t len)
     return crc;
 }
 
-static unsigned u16le(const uint8_t *p)
-{
-    return (unsigned)p[0] | (unsigned)p[1] << 8;
-}
-
 static void put16(uint8_t *p, unsigned v)
 {
     p[0] = (uint8_t)v;
@@ -57,7 +52,7 @@ auv_framing_result acoustics_frame_find(const uint8_t *buf, size_t len)
     size_t total = HEAD + n + CRC_SIZE;
     if (len - k < total)
         return more;
-    if (acoustics_crc16(h + P_VERSION, HEAD - P_VERSION + n) != u16le(h + HEAD + n))
+    if (acoustics_crc16(h + P_VERSION, HEAD - P_VERSION + n) != auv_framing_u16le(h + HEAD + n))
         return auv_framing_reject(AUV_FRAMING_BAD_CHECKSUM, k, total);
     return auv_framing_ok(k, total);
 }
@@ -72,8 +67,8 @@ int acoustics_decode(const uint8_t *pkt, size_t len, acoustics_packet *out)
     size_t pairs = pkt[P_NPAIRS];
     if (pairs > ACOUSTICS_MAX_PAIRS || len < HEAD + FIXED_PAYLOAD + PAIR_SIZE * pairs + CRC_SIZE)
         return ACOUSTICS_DECODE_SHORT;
-    out->sequence = (uint16_t)u16le(pkt + P_SEQUENCE);
-    out->frequency_hz = u16le(pkt + P_FREQUENCY);
+    out->sequence = (uint16_t)auv_framing_u16le(pkt + P_SEQUENCE);
+    out->frequency_hz = auv_framing_u16le(pkt + P_FREQUENCY);
     out->n_pairs = (int)pairs;
     for (size_t i = 0; i < pairs; i++) {
         const uint8_t *q = pkt + P_PAIRS + PAIR_SIZE * i;

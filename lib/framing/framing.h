@@ -62,6 +62,13 @@ static inline auv_framing_result auv_framing_ok(size_t k, size_t length)
     return r;
 }
 
+/* A record's 16-bit little-endian field at p (PD0 and the hydrophone board
+ * both send their fields low byte first). */
+static inline unsigned auv_framing_u16le(const uint8_t *p)
+{
+    return (unsigned)p[0] | (unsigned)p[1] << 8;
+}
+
 /* Larger than the largest record of any protocol here (a PD0 ensemble is at
  * most 65537 bytes), with room for one read. */
 #define AUV_FRAMING_BUFFER (65537u + 8192u)

@@ -4,14 +4,9 @@
 
 #include <string.h>
 
-static unsigned u16le(const uint8_t *p)
-{
-    return (unsigned)p[0] | (unsigned)p[1] << 8;
-}
-
 static int s16le(const uint8_t *p)
 {
-    return (int)(int16_t)(uint16_t)u16le(p);
+    return (int)(int16_t)(uint16_t)auv_framing_u16le(p);
 }
 
 /* Fixed leader byte offsets. */
@@ -70,14 +65,14 @@ static void decode_variable(const uint8_t *b, size_t n, pd0_ensemble *e)
 {
     e->has_variable_leader = true;
     if (n >= VL_ENSEMBLE + 2)
-        e->ensemble = u16le(b + VL_ENSEMBLE);
+        e->ensemble = auv_framing_u16le(b + VL_ENSEMBLE);
     if (n > VL_ENSEMBLE_MSB) {
         e->ensemble |= (uint32_t)b[VL_ENSEMBLE_MSB] << 16;
         decode_rtc(b + VL_RTC, e);
     }
     if (n >= VL_ROLL + 2) {
         e->has_attitude = true;
-        e->heading_deg = u16le(b + VL_HEADING) * 0.01;
+        e->heading_deg = auv_framing_u16le(b + VL_HEADING) * 0.01;
         e->pitch_deg = s16le(b + VL_PITCH) * 0.01;
         e->roll_deg = s16le(b + VL_ROLL) * 0.01;
     }
@@ -93,7 +88,7 @@ static void decode_bottom(const uint8_t *b, size_t n, pd0_ensemble *e)
         return; /* too short to hold velocities: as if absent */
     e->has_bottom_track = true;
     for (int i = 0; i < 4; i++) {
-        uint32_t range_cm = u16le(b + BT_RANGE + 2 * i);
+        uint32_t range_cm = auv_framing_u16le(b + BT_RANGE + 2 * i);
         if (n >= BT_RANGE_MSB + 4)
             range_cm |= (uint32_t)b[BT_RANGE_MSB + i] << 16;
         e->bt_range_m[i] = range_cm * 0.01;
@@ -115,7 +110,7 @@ int pd0_decode(const uint8_t *ens, size_t len, pd0_ensemble *out)
     out->coord = PD0_COORD_UNKNOWN;
     if (len < 8)
         return PD0_DECODE_TOO_SHORT;
-    size_t nbytes = u16le(ens + 2);
+    size_t nbytes = auv_framing_u16le(ens + 2);
     size_t ntypes = ens[5];
     if (nbytes + 2 > len || 6 + 2 * ntypes + 2 > nbytes)
         return PD0_DECODE_TOO_SHORT;
@@ -124,11 +119,11 @@ int pd0_decode(const uint8_t *ens, size_t len, pd0_ensemble *out)
     out->n_data_types = (int)ntypes;
     size_t offs[256];
     for (size_t i = 0; i < ntypes; i++) {
-        offs[i] = u16le(ens + 6 + 2 * i);
+        offs[i] = auv_framing_u16le(ens + 6 + 2 * i);
         if (offs[i] < 6 + 2 * ntypes || offs[i] + 2 > nbytes)
             return PD0_DECODE_BAD_OFFSET;
     }
-    if (u16le(ens + offs[0]) != PD0_ID_FIXED_LEADER)
+    if (auv_framing_u16le(ens + offs[0]) != PD0_ID_FIXED_LEADER)
         return PD0_DECODE_NO_FIXED;
     /* The fixed leader first: the bottom track's meaning depends on it. */
     for (int pass = 0; pass < 2; pass++) {
@@ -140,7 +135,7 @@ int pd0_decode(const uint8_t *ens, size_t len, pd0_ensemble *out)
                     end = offs[j];
             const uint8_t *b = ens + offs[i];
             size_t n = end - offs[i];
-            unsigned id = u16le(b);
+            unsigned id = auv_framing_u16le(b);
             if (pass == 0) {
                 if (id == PD0_ID_FIXED_LEADER && i == 0)
                     decode_fixed(b, n, out);

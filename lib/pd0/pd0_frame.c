@@ -5,11 +5,6 @@
 
 #define HEADER_ID 0x7Fu
 
-static unsigned u16le(const uint8_t *p)
-{
-    return (unsigned)p[0] | (unsigned)p[1] << 8;
-}
-
 uint16_t pd0_checksum(const uint8_t *buf, size_t len)
 {
     uint32_t sum = 0;
@@ -37,7 +32,7 @@ auv_framing_result pd0_frame_find(const uint8_t *buf, size_t len)
     if (len - k < 6)
         return auv_framing_need_more(k);
     const uint8_t *h = buf + k;
-    size_t nbytes = u16le(h + 2);
+    size_t nbytes = auv_framing_u16le(h + 2);
     size_t ntypes = h[5];
     size_t header_len = 6 + 2 * ntypes;
     if (ntypes == 0 || ntypes > PD0_MAX_DATA_TYPES || nbytes < header_len + 2)
@@ -47,16 +42,17 @@ auv_framing_result pd0_frame_find(const uint8_t *buf, size_t len)
     /* The fixed leader comes right after the offsets; every block starts
      * inside the ensemble. These reject most false syncs before waiting for
      * a byte count that may be tens of kilobytes of garbage. */
-    if (u16le(h + 6) != header_len || u16le(h + header_len) != PD0_ID_FIXED_LEADER)
+    if (auv_framing_u16le(h + 6) != header_len
+        || auv_framing_u16le(h + header_len) != PD0_ID_FIXED_LEADER)
         return auv_framing_reject(AUV_FRAMING_BAD_RECORD, k, 0);
     for (size_t i = 0; i < ntypes; i++) {
-        size_t off = u16le(h + 6 + 2 * i);
+        size_t off = auv_framing_u16le(h + 6 + 2 * i);
         if (off < header_len || off + 2 > nbytes)
             return auv_framing_reject(AUV_FRAMING_BAD_RECORD, k, 0);
     }
     if (len - k < nbytes + 2)
         return auv_framing_need_more(k);
-    if (pd0_checksum(h, nbytes) != u16le(h + nbytes))
+    if (pd0_checksum(h, nbytes) != auv_framing_u16le(h + nbytes))
         return auv_framing_reject(AUV_FRAMING_BAD_CHECKSUM, k, nbytes + 2);
     return auv_framing_ok(k, nbytes + 2);
 }
