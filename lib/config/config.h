@@ -119,6 +119,11 @@ bool auv_config_require(auv_config_reader *r, const char *key, const char *see);
 void auv_config_reader_fail(auv_config_reader *r, const char *key, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 bool auv_config_reader_ok(const auv_config_reader *r);
+/* A module's check of its whole section failed (why): -1, with err set to
+ * "WHAT (FILE:LINE): why", the place of key, the section's key that stands
+ * for it, or "defaults" when the file sets none of it. */
+int auv_config_section_error(const auv_config *cfg, const char *what, const char *key, const char *why,
+                             char *err, size_t errlen);
 /* 0, or -1 with the first error copied into err. */
 int auv_config_reader_status(const auv_config_reader *r, char *err, size_t errlen);
 

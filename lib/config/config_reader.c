@@ -31,6 +31,14 @@ void auv_config_reader_fail(auv_config_reader *r, const char *key, const char *f
     record(r, key, message);
 }
 
+int auv_config_section_error(const auv_config *cfg, const char *what, const char *key, const char *why,
+                             char *err, size_t errlen)
+{
+    const char *where = auv_config_where(cfg, key);
+    snprintf(err, errlen, "%s (%s): %s", what, where ? where : "defaults", why);
+    return -1;
+}
+
 /* A getter's status: a missing key keeps the default, a mistyped one is an error
  * (the configuration's message names the key, where it is and what was expected). */
 static bool got(auv_config_reader *r, const char *key, int status)

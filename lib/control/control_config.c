@@ -4,7 +4,6 @@
 #include "config/config.h"
 #include "control/control.h"
 
-#include <stdio.h>
 
 int auv_control_load(auv_control_params *p, const struct auv_config *cfg, char *err, size_t errlen)
 {
@@ -28,10 +27,7 @@ int auv_control_load(auv_control_params *p, const struct auv_config *cfg, char *
     if (auv_dynamics_load(&p->model, cfg, err, errlen))
         return -1;
     char why[200];
-    if (auv_control_check(p, why, sizeof why)) {
-        const char *where = auv_config_where(cfg, "propulsion.short_distance");
-        snprintf(err, errlen, "propulsion (%s): %s", where ? where : "defaults", why);
-        return -1;
-    }
+    if (auv_control_check(p, why, sizeof why))
+        return auv_config_section_error(cfg, "propulsion", "propulsion.short_distance", why, err, errlen);
     return 0;
 }

@@ -3,7 +3,6 @@
 #include "config/config.h"
 #include "dac/dac.h"
 
-#include <stdio.h>
 
 /* Whole numbers are read in this range; auv_dac_map_check says what the register map allows. */
 #define MAX_WHOLE 1000000
@@ -29,10 +28,7 @@ int auv_dac_map_load(auv_dac_map *m, const struct auv_config *cfg, char *err, si
     if (auv_config_reader_status(&r, err, errlen))
         return -1;
     char why[200];
-    if (auv_dac_map_check(m, why, sizeof why)) {
-        const char *where = auv_config_where(cfg, "dac.device");
-        snprintf(err, errlen, "dac register map (%s): %s", where ? where : "defaults", why);
-        return -1;
-    }
+    if (auv_dac_map_check(m, why, sizeof why))
+        return auv_config_section_error(cfg, "dac register map", "dac.device", why, err, errlen);
     return 0;
 }

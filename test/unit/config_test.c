@@ -14,6 +14,8 @@
 #include <unistd.h>
 
 #include "config/config.h"
+#include "control/control.h"
+#include "dac/dac.h"
 
 static auv_config *load(const char *text, char *err, size_t errlen)
 {
@@ -355,6 +357,29 @@ static void test_reader_ranges_lists_and_first_error(void **state)
     auv_config_free(cfg);
 }
 
+/* A module's check of its whole section names the file and line of the
+ * section (or "defaults" when the file sets none of it), and what was wrong. */
+static void test_section_checks_name_their_place(void **state)
+{
+    (void)state;
+    char err[512] = "";
+    auv_config *cfg = load("dac {\ndevice = \"/dev/null\";\noutputs = 0;\n}\n"
+                           "propulsion {\nshort_distance = -1;\n}\n",
+                           err, sizeof err);
+    assert_non_null(cfg);
+    auv_dac_map map;
+    assert_int_equal(auv_dac_map_load(&map, cfg, err, sizeof err), -1);
+    assert_non_null(strstr(err, "dac register map (t.conf:2): 0 outputs"));
+    auv_control_params params;
+    assert_int_equal(auv_control_load(&params, cfg, err, sizeof err), -1);
+    assert_string_equal(err, "propulsion (t.conf:6): short_distance is -1: it must be a positive number");
+    auv_config_free(cfg);
+    cfg = load("", err, sizeof err);
+    assert_int_equal(auv_config_section_error(cfg, "dac register map", "dac.device", "why", err, sizeof err), -1);
+    assert_string_equal(err, "dac register map (defaults): why");
+    auv_config_free(cfg);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -367,6 +392,7 @@ int main(void)
         cmocka_unit_test(test_include_and_later_definitions_override),
         cmocka_unit_test(test_several_configurations_at_once),
         cmocka_unit_test(test_no_side_effects),
+        cmocka_unit_test(test_section_checks_name_their_place),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
