@@ -117,6 +117,62 @@ bool side_profile(const cv::Mat &grey, const Quad &q, int i, double area2, doubl
     return true;
 }
 
+// A side's blurred edge, read on its profile (from t0 outwards in half-pixel
+// steps): the interior's level (the profile's mean up to 1.5 bands inside the
+// side), the floor's (its median from 3 bands out: a grout line or a shadow
+// beyond is not the floor) and their middle. False when the profile reaches
+// neither.
+struct EdgeLevels {
+    double inside, floor, middle;
+};
+
+bool edge_levels(const double *profile, int n, double t0, double band, EdgeLevels *out)
+{
+    double inside = 0, floor_levels[512];
+    int ni = 0, nf = 0;
+    for (int j = 0; j < n; j++) {
+        double t = t0 + 0.5 * j;
+        if (t <= -1.5 * band) inside += profile[j], ni++;
+        if (t >= 3 * band) floor_levels[nf++] = profile[j];
+    }
+    if (ni == 0 || nf == 0) return false;
+    std::nth_element(floor_levels, floor_levels + nf / 2, floor_levels + nf);
+    out->inside = inside / ni;
+    out->floor = floor_levels[nf / 2];
+    out->middle = (out->inside + out->floor) / 2;
+    return true;
+}
+
+// Where the profile first rises through level (linearly between its points);
+// false when it never does.
+bool rising_crossing(const double *profile, int n, double t0, double level, double *t)
+{
+    for (int j = 0; j + 1 < n; j++)
+        if (profile[j] < level && profile[j + 1] >= level) {
+            *t = t0 + 0.5 * (j + (level - profile[j]) / (profile[j + 1] - profile[j]));
+            return true;
+        }
+    return false;
+}
+
+// The mean over s (half-pixel steps, 0 < s < reach) of p(e + s) + p(e - s) -
+// 2 middle: how far the profile leans outward from a point symmetry about (e,
+// middle), in grey levels. False with fewer than 4 steps.
+bool outward_lean(const double *profile, int n, double t0, double e, double middle, double reach, double *lean)
+{
+    auto at = [&](double t) {  // the profile at t, linearly between its points
+        double j = std::min(double(n - 1), std::max(0.0, (t - t0) / 0.5));
+        int j0 = std::min(n - 2, int(j));
+        return profile[j0] + (profile[j0 + 1] - profile[j0]) * (j - j0);
+    };
+    double sum = 0;
+    int m = 0;
+    for (double d = 0.5; d < reach; d += 0.5, m++) sum += at(e + d) + at(e - d) - 2 * middle;
+    if (m < 4) return false;
+    *lean = sum / m;
+    return true;
+}
+
 // [14], 3: the border's light under a wide blur. A borderless patch's edge,
 // blurred by any symmetric spread (a Gaussian, the forward scatter's box, a
 // defocus disc, a straight motion blur), is point-symmetric about its half
@@ -139,37 +195,69 @@ bool border_symmetry(const cv::Mat &plain, const Quad &q, double band, double ar
     const double t0 = -2 * band, t1 = 6 * band;
     for (int i = 0; i < 4; i++) {
         if (!side_profile(plain, q, i, area2, t0, t1, profile, &n)) continue;
-        auto at = [&](double t) {  // the profile at t, linearly between its points
-            double j = std::min(double(n - 1), std::max(0.0, (t - t0) / 0.5));
-            int j0 = std::min(n - 2, int(j));
-            return profile[j0] + (profile[j0 + 1] - profile[j0]) * (j - j0);
-        };
-        double inside = 0, floor_levels[512];
-        int ni = 0, nf = 0;
-        for (int j = 0; j < n; j++) {
-            double t = t0 + 0.5 * j;
-            if (t <= -1.5 * band) inside += profile[j], ni++;
-            if (t >= 3 * band) floor_levels[nf++] = profile[j];
-        }
-        if (ni == 0 || nf == 0) continue;
-        inside /= ni;
-        std::nth_element(floor_levels, floor_levels + nf / 2, floor_levels + nf);
-        const double floor = floor_levels[nf / 2], middle = (inside + floor) / 2;
-        if (floor - inside < 5) continue;  // no edge to mirror
-        double crossing = 0;
-        bool found = false;
-        for (int j = 0; j + 1 < n && !found; j++)
-            if (profile[j] < middle && profile[j + 1] >= middle) {
-                crossing = t0 + 0.5 * (j + (middle - profile[j]) / (profile[j + 1] - profile[j]));
-                found = true;
-            }
-        if (!found) continue;
+        EdgeLevels e;
+        double crossing, lean;
+        if (!edge_levels(profile, n, t0, band, &e) || e.floor - e.inside < 5) continue;  // no edge to mirror
+        if (!rising_crossing(profile, n, t0, e.middle, &crossing)) continue;
         const double reach = std::min(reach_bands * band, crossing - t0);
-        double sum = 0;
-        int m = 0;
-        for (double d = 0.5; d < reach; d += 0.5, m++) sum += at(crossing + d) + at(crossing - d) - 2 * middle;
-        if (m < 4) continue;
-        stats[seen++] = sum / m / (floor - inside);
+        if (!outward_lean(profile, n, t0, crossing, e.middle, reach, &lean)) continue;
+        stats[seen++] = lean / (e.floor - e.inside);
+    }
+    if (seen < 2) return false;
+    *median = lower_median(stats, seen);
+    return true;
+}
+
+// [14], 5: the band's light in colour (session 14). Under a blur many bands
+// wide a bin's profile in any one channel is a borderless patch's, a little
+// larger: the band's light, spread, is what a slightly larger dark patch would
+// leave ("Against a borderless twin", docs/vision.md). Across the channels it
+// is not. Each channel's outward lean (the symmetry's sum above) as a share
+// of that channel's edge contrast is, for a patch, the same in every channel
+// (only the crossing's error, common to all, leans it), and for a bin, that
+// plus the band's excess over the floor against the floor's over the
+// interior, (W - t_c) / (t_c - d) in reflectances: the water's cast and the
+// camera's gain scale numerator and denominator alike and drop out. Pool
+// tiles (white, pale blue, cyan, grey, blue) reflect red least against a
+// white band, so a bin leans out further in red than in blue; a patch does
+// not. The crossing is the three channels' mean's; the interior must be dark
+// in every channel (each channel's contrast at least 4 levels and a fifth of
+// the largest), or it is no black interior (a dark blue tile among pale ones
+// is dark in red and green only). The median over the sides seen of the red
+// share less the blue share; false when fewer than two sides show.
+bool border_colour_excess(const cv::Mat planes[3], const Quad &q, double band, double area2, double reach_bands,
+                          double *median)
+{
+    double stats[4];
+    int seen = 0;
+    const double t0 = -2 * band, t1 = 6 * band;
+    for (int i = 0; i < 4; i++) {
+        double profile[3][512], mean[512];
+        int n = 0;
+        bool in_view = true;
+        for (int c = 0; c < 3 && in_view; c++) in_view = side_profile(planes[c], q, i, area2, t0, t1, profile[c], &n);
+        if (!in_view) continue;
+        for (int j = 0; j < n; j++) mean[j] = (profile[0][j] + profile[1][j] + profile[2][j]) / 3;
+        EdgeLevels e;
+        double crossing;
+        if (!edge_levels(mean, n, t0, band, &e) || e.floor - e.inside < 5) continue;
+        if (!rising_crossing(mean, n, t0, e.middle, &crossing)) continue;
+        const double reach = std::min(reach_bands * band, crossing - t0);
+        double share[3], contrast[3];
+        bool ok = true;
+        for (int c = 0; c < 3 && ok; c++) {
+            EdgeLevels ec;
+            double lean;
+            ok = edge_levels(profile[c], n, t0, band, &ec) &&
+                 outward_lean(profile[c], n, t0, crossing, ec.middle, reach, &lean);
+            contrast[c] = ec.floor - ec.inside;
+            share[c] = ok && contrast[c] > 0 ? lean / contrast[c] : 0;
+        }
+        if (!ok) continue;
+        const double least = std::min({contrast[0], contrast[1], contrast[2]});
+        const double most = std::max({contrast[0], contrast[1], contrast[2]});
+        if (least < 4 || least < 0.2 * most) return false;  // not dark in every channel
+        stats[seen++] = share[2] - share[0];                  // red less blue (planes: B, G, R)
     }
     if (seen < 2) return false;
     *median = lower_median(stats, seen);
@@ -277,10 +365,37 @@ bool grout_through_band(const cv::Mat &grey, const Quad &q, double band, double 
 
 }  // namespace
 
-double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
-                       const auv_bin_params &p, double geometry_score, bool *by_symmetry)
+void ColourPlanes::reset(const cv::Mat &image, cv::Size size, double sigma)
 {
-    if (by_symmetry) *by_symmetry = false;
+    image_ = &image;
+    size_ = size;
+    sigma_ = sigma;
+    ready_ = false;
+}
+
+const cv::Mat *ColourPlanes::planes()
+{
+    if (!has_colour()) return nullptr;
+    if (!ready_) {
+        const cv::Mat *bgr = image_;
+        if (image_->channels() == 4) {
+            cv::cvtColor(*image_, bgr_, cv::COLOR_BGRA2BGR);
+            bgr = &bgr_;
+        }
+        // As work_image makes the grey: INTER_AREA to the working size, then
+        // the plain grey's smoothing (half_level).
+        cv::resize(*bgr, small_, size_, 0, 0, cv::INTER_AREA);
+        if (sigma_ > 0) cv::GaussianBlur(small_, small_, cv::Size(0, 0), sigma_);
+        cv::split(small_, planes_);
+        ready_ = true;
+    }
+    return planes_;
+}
+
+double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, ColourPlanes *colour, const Quad &q,
+                       const auv_bin_params &p, double geometry_score, double need_colour, BorderShown *shown)
+{
+    if (shown) *shown = BorderShown::STEP;
     double angles[4];
     if (!quad_angles(q, angles)) return 0;
     double worst = 0;
@@ -320,6 +435,19 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
             beyond.push_back(q[i] + e * (k / 7.0) + n * (band + std::max(1.5, band / 2)));
         }
     }
+    // [14] The band's colour excess (border_colour_excess), read at most once
+    // and only when asked: -inf on a grey frame or when it does not show.
+    double excess = 0;
+    bool excess_read = false;
+    auto colour_excess = [&]() {
+        if (!excess_read) {
+            excess_read = true;
+            const cv::Mat *planes = colour ? colour->planes() : nullptr;
+            if (!planes || !border_colour_excess(planes, q, band, area2, p.symmetry_reach, &excess))
+                excess = -HUGE_VAL;
+        }
+        return excess;
+    };
     double dark, light, floor, dark_median, light_median, floor_median;
     if (!level_at(grey, inside, &dark, &dark_median) || !level_at(grey, border, &light, &light_median))
         return 0;
@@ -359,11 +487,15 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
         }
         if (seen >= 2 && lower_median(steps, seen) < p.min_border_step) {
             double symmetry;
-            if (!(plain && p.min_border_symmetry > 0 &&
-                  border_symmetry(*plain, q, band, area2, p.symmetry_reach, &symmetry) &&
-                  symmetry >= p.min_border_symmetry))
+            if (plain && p.min_border_symmetry > 0 &&
+                border_symmetry(*plain, q, band, area2, p.symmetry_reach, &symmetry) &&
+                symmetry >= p.min_border_symmetry) {
+                if (shown) *shown = BorderShown::SYMMETRY;
+            } else if (p.min_colour_excess > 0 && colour_excess() >= p.min_colour_excess) {
+                if (shown) *shown = BorderShown::COLOUR;
+            } else {
                 return 0;
-            if (by_symmetry) *by_symmetry = true;
+            }
         }
     } else if (p.border_profiles > 0) {
         // The border's verification: across each side at six places, the
@@ -408,6 +540,7 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
 
     // Asked last, of the few candidates every other check passed.
     if (p.max_band_grout > 0 && grout_through_band(grey, q, band, area2, p)) return 0;
+    if (need_colour > 0 && colour_excess() < need_colour) return 0;
 
     double expected = (p.bin_length - 2 * p.bin_border) / inner_width;
     double tol = std::max(p.max_angle_deg - 90, 90 - p.min_angle_deg);

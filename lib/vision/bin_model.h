@@ -45,16 +45,41 @@ cv::Mat work_image(const cv::Mat &image, double scale);
 // Interior angles of a quadrilateral, degrees; false when it is not convex.
 bool quad_angles(const Quad &q, double angles[4]);
 
+// [14] The frame's colour at the working scale, smoothed as the plain grey
+// is, made the first time the bin model asks for it: most frames never do.
+class ColourPlanes {
+public:
+    // For a frame (BGR, BGRA or grey): the working image's size and the
+    // smoothing's sigma in its pixels. image must outlive the planes' use.
+    void reset(const cv::Mat &image, cv::Size size, double sigma);
+    bool has_colour() const { return image_ && image_->channels() >= 3; }
+    // Blue, green and red, 8-bit, the working size; null for a grey frame.
+    const cv::Mat *planes();
+
+private:
+    const cv::Mat *image_ = nullptr;
+    cv::Size size_;
+    double sigma_ = 0;
+    bool ready_ = false;
+    cv::Mat bgr_, small_, planes_[3];
+};
+
+// How a candidate's border showed (docs/vision.md, step 8).
+enum class BorderShown { STEP, SYMMETRY, COLOUR };
+
 // Checks the bin model on an interior candidate q (work pixels): convex, corner
 // angles, aspect ratio, a dark interior inside a brighter border. Returns the
 // score in (0, 1], or 0 when it is not a bin. geometry_score (0..1) is what the
 // caller knows of the shape's quality (1 when nothing). plain, when not null,
 // is the same image before contrast normalisation (8-bit, the same size), on
 // which a border that fails the step is looked for by its symmetry
-// (min_border_symmetry). *by_symmetry, when given, tells whether the border
-// passed by its symmetry alone.
-double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, const Quad &q,
-                       const auv_bin_params &p, double geometry_score, bool *by_symmetry = nullptr);
+// (min_border_symmetry); colour, when not null, the frame's colour, in which it
+// is looked for last (min_colour_excess). need_colour > 0: the border must show
+// in colour at least that much as well, however else it showed (the coarse
+// search's candidates). *shown, when given, tells how the border showed.
+double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, ColourPlanes *colour, const Quad &q,
+                       const auv_bin_params &p, double geometry_score, double need_colour = 0,
+                       BorderShown *shown = nullptr);
 
 // The bin (border included) in the input image's pixels from its interior q in
 // work pixels.

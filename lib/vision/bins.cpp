@@ -610,30 +610,33 @@ const char *region_fate_name(RegionFate fate)
     return "?";
 }
 
-std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, std::vector<RegionTrace> *trace)
+namespace {
+
+// One scale's search: its images and their regions. The working scale's, and
+// [14] in hazy frames the coarse one's, at half the working scale.
+struct Pass {
+    double s = 1;  // the pass's image over the input's size
+    cv::Mat level8, flat, soft, dx, dy, mag, edge, model, blocked, small;
+    cv::Mat level;  // the smoothed grey before normalisation (empty: half_level off)
+    Labelling labelling;
+    bool ridges = false;
+    double image_mean = 0;
+};
+
+// Steps 0-3 on grey (the pass's scale): normalisation, gradient, edges, the
+// bright ridges, the regions. pass.model is the normalised grey the regions'
+// darkness and the bin model are read on.
+void prepare(Pass &pass, cv::Mat grey, const auv_bin_params &p, double interior_bound)
 {
-    std::vector<auv_bin> found;
-    if (image.empty()) return found;
-    const double s = p.scale > 0 ? p.scale : 1.0;
-    // The working images, kept between frames (per thread): fresh buffers a
-    // frame cost the kernel's new pages, as much as some of the steps.
-    struct Work {
-        cv::Mat level8, flat, soft, dx, dy, mag, edge, model, blocked;
-    };
-    static thread_local Work work;
-    cv::Mat grey = work_image(image, s);
     const int w = grey.cols, h = grey.rows;
-    if (w < 16 || h < 16) return found;  // no bin fits
-    // (The veil's histogram only where the bound can rise with it.)
-    const double interior_bound =
-        p.haze_dark_ratio != p.max_dark_ratio ? dark_bound(p, veil_share(grey)) : p.max_dark_ratio;
+    const double s = pass.s;
     // The smoothed grey before normalisation, that the boundary's half level
     // is taken on (a crossing halfway between two levels does not move under
     // haze or gain; CLAHE's mapping, changing across the image, would move it).
-    cv::Mat level;
+    pass.level = cv::Mat();
     if (p.half_level > 0) {
-        cv::GaussianBlur(grey, work.level8, cv::Size(0, 0), p.half_level * s);
-        level = work.level8;
+        cv::GaussianBlur(grey, pass.level8, cv::Size(0, 0), p.half_level * s);
+        pass.level = pass.level8;
     }
     if (p.clahe_clip > 0) {
         // Contrast normalisation: haze lifts the interior and washes the border
@@ -643,37 +646,53 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
         int ty = std::max(1, int(std::lround(p.clahe_tiles * h / std::max(1, w))));
         clahe->setClipLimit(p.clahe_clip);
         clahe->setTilesGridSize(cv::Size(tx, ty));
-        clahe->apply(grey, work.flat);
-        grey = work.flat;
+        clahe->apply(grey, pass.flat);
+        grey = pass.flat;
     }
-
-    cv::Mat &mag = work.mag, &edge = work.edge;
     if (p.smooth > 0) {
-        cv::GaussianBlur(grey, work.soft, cv::Size(0, 0), p.smooth * s);
-        edges(work.soft, p.edge_k, work.dx, work.dy, mag, edge);
+        cv::GaussianBlur(grey, pass.soft, cv::Size(0, 0), p.smooth * s);
+        edges(pass.soft, p.edge_k, pass.dx, pass.dy, pass.mag, pass.edge);
     } else {
-        edges(grey, p.edge_k, work.dx, work.dy, mag, edge);
+        edges(grey, p.edge_k, pass.dx, pass.dy, pass.mag, pass.edge);
     }
     // The normalised grey smoothed by half_level once the edges are taken: the
     // regions' darkness, the image's mean and the bin model's levels are all
     // read on it.
     if (p.half_level > 0) {
-        cv::GaussianBlur(grey, work.model, cv::Size(0, 0), p.half_level * s);
-        grey = work.model;
+        cv::GaussianBlur(grey, pass.model, cv::Size(0, 0), p.half_level * s);
+    } else {
+        grey.copyTo(pass.model);
     }
-    const cv::Mat &model = grey;
-    static thread_local Labelling labelling;
-    const double image_mean = cv::mean(grey)[0];
-    const bool ridges = bright_ridges(grey, edge, interior_bound * image_mean, p.ridge_px * s, p.ridge_step,
-                                      work.blocked);
-    labelling.label(ridges ? work.blocked : edge);
-    const std::vector<Region> &regions = labelling.regions();
+    pass.image_mean = cv::mean(pass.model)[0];
+    pass.ridges = bright_ridges(pass.model, pass.edge, interior_bound * pass.image_mean, p.ridge_px * s,
+                                p.ridge_step, pass.blocked);
+    pass.labelling.label(pass.ridges ? pass.blocked : pass.edge);
+}
 
+// A candidate interior from steps 4-7: its quadrilateral (the pass's pixels),
+// the share of its boundary on the four sides, whether the image's side cuts it.
+struct Candidate {
+    Quad q;
+    double coverage;
+    bool cut;
+};
+
+// Steps 4-7 on each of the pass's regions; judge(candidate, region) gives the
+// fate of each that comes through (the bin model's).
+template <typename Judge>
+void search(Pass &pass, const auv_bin_params &p, double interior_bound, std::vector<RegionTrace> *trace,
+            Judge judge)
+{
+    const double s = pass.s;
+    const int w = pass.model.cols, h = pass.model.rows;
+    Labelling &labelling = pass.labelling;
+    const cv::Mat &grey = pass.model;
+    const std::vector<Region> &regions = labelling.regions();
     const double min_area = std::max(16.0, p.min_area * s * s);
     const double max_area = p.max_area * w * h;
     const double max_band = std::max(2.0, p.max_band * s);
     const int min_beyond = std::max(1, int(std::lround(p.min_beyond * s * s)));
-    std::vector<bool> gaps;
+    static thread_local std::vector<bool> gaps;
     for (const Region &r : regions) {
         cv::Point2d c(r.sum_x / r.count, r.sum_y / r.count);
         auto record = [&](RegionFate fate) {
@@ -689,7 +708,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
         // A region cut by the image's side may still show its four sides (a
         // corner cut off); its candidate must then lie mostly in the image.
         const bool cut = r.x0 == 0 || r.y0 == 0 || r.x1 == w - 1 || r.y1 == h - 1;
-        if (labelling.mean(grey, r) > interior_bound * image_mean) {
+        if (labelling.mean(grey, r) > interior_bound * pass.image_mean) {
             record(RegionFate::TOO_BRIGHT);
             continue;
         }
@@ -700,7 +719,8 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
             continue;
         }
 
-        std::vector<cv::Point2d> pts = star_boundary(labelling, mag, level, r, c, p.rays, max_band, min_beyond, gaps);
+        std::vector<cv::Point2d> pts =
+            star_boundary(labelling, pass.mag, pass.level, r, c, p.rays, max_band, min_beyond, gaps);
         if (int(pts.size()) < std::max(8, cut ? p.rays / 2 : p.rays * 3 / 4)) {
             record(RegionFate::FEW_RAYS);
             continue;
@@ -757,22 +777,67 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
             record(RegionFate::LOW_FILL);
             continue;
         }
-        bool by_symmetry = false;
-        double score = bin_model_score(model, &work.level8, q, p, coverage, &by_symmetry);
-        if (score <= 0 || (cut && score < p.min_cut_score)) {
-            record(RegionFate::BIN_MODEL);
-            continue;
-        }
+        record(judge(Candidate{q, coverage, cut}, r));
+    }
+}
+
+}  // namespace
+
+std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, std::vector<RegionTrace> *trace)
+{
+    std::vector<auv_bin> found;
+    if (image.empty()) return found;
+    const double s = p.scale > 0 ? p.scale : 1.0;
+    // The passes' images, kept between frames (per thread): fresh buffers a
+    // frame cost the kernel's new pages, as much as some of the steps.
+    static thread_local Pass fine, coarse;
+    static thread_local ColourPlanes colour;
+    cv::Mat grey = work_image(image, s);
+    const int w = grey.cols, h = grey.rows;
+    if (w < 16 || h < 16) return found;  // no bin fits
+    colour.reset(image, grey.size(), p.half_level * s);
+    const bool run_coarse = p.coarse_veil <= 1 && colour.has_colour() && w >= 32 && h >= 32;
+    // (The veil's histogram only where the bound can rise with it, or the coarse search may run.)
+    const double veil = p.haze_dark_ratio != p.max_dark_ratio || run_coarse ? veil_share(grey) : 0;
+    const double interior_bound = p.haze_dark_ratio != p.max_dark_ratio ? dark_bound(p, veil) : p.max_dark_ratio;
+    fine.s = s;
+    prepare(fine, grey, p, interior_bound);
+
+    // Step 8 and 9 for a candidate of either pass, q in the working pixels;
+    // need_colour as bin_model_score's.
+    auto judge = [&](Pass &own, const Candidate &c, const Region &r, const Quad &q, double need_colour) {
+        BorderShown shown;
+        double score = bin_model_score(fine.model, &fine.level8, &colour, q, p, c.coverage, need_colour, &shown);
+        if (score <= 0 || (c.cut && score < p.min_cut_score)) return RegionFate::BIN_MODEL;
         // A region the bright ridges closed has a border bright enough to
-        // stand as a ridge: it must show the step. The symmetry is for borders
-        // blurred into the interior's edge, which stand as no ridge. (Asked
-        // only of the few that pass by the symmetry: the flood costs time.)
-        if (by_symmetry && ridges && closed_by_ridges(labelling, edge, r)) {
-            record(RegionFate::CLOSED_BY_RIDGES);
-            continue;
-        }
-        record(RegionFate::FOUND);
+        // stand as a ridge: it must show the step. The symmetry and the colour
+        // are for borders blurred into the interior's edge, which stand as no
+        // ridge. (Asked only of the few that pass by those: the flood costs
+        // time. On the tuning sets the colour's bins are the same either way.)
+        if (shown != BorderShown::STEP && own.ridges && closed_by_ridges(own.labelling, own.edge, r))
+            return RegionFate::CLOSED_BY_RIDGES;
         found.push_back(bin_from_interior(q, score, s, p));
+        return RegionFate::FOUND;
+    };
+    search(fine, p, interior_bound, trace,
+           [&](const Candidate &c, const Region &r) { return judge(fine, c, r, c.q, 0); });
+
+    // [14] The coarse search (step 10), in hazy colour frames: steps 0-7 again
+    // at half the working scale, each candidate judged by the working pass's
+    // bin model and asked the border's colour as well.
+    if (run_coarse && veil >= p.coarse_veil) {
+        coarse.s = s / 2;
+        cv::resize(grey, coarse.small, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
+        prepare(coarse, coarse.small, p, interior_bound);
+        const cv::Point2d k(double(w) / coarse.small.cols, double(h) / coarse.small.rows);
+        search(coarse, p, interior_bound, nullptr, [&](const Candidate &c, const Region &r) {
+            Quad q;
+            for (size_t i = 0; i < 4; i++) {  // pixel centres: (x + 0.5) k - 0.5
+                const cv::Point2d v = c.q[i] + cv::Point2d(0.5, 0.5);
+                q[i] = cv::Point2d(v.x * k.x, v.y * k.y) - cv::Point2d(0.5, 0.5);
+            }
+            return judge(coarse, c, r, q, p.coarse_min_colour);
+        });
     }
     return best_distinct(found);
 }

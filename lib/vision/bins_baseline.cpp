@@ -57,6 +57,10 @@ std::vector<auv_bin> find_bins_baseline(const cv::Mat &image, const auv_bin_para
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(edges, contours, cv::RETR_LIST, cv::CHAIN_APPROX_SIMPLE);
 
+    // The same bin model as the project's detector, its colour included (read
+    // on the frame as the baseline reads its grey: not smoothed).
+    static thread_local ColourPlanes colour;
+    colour.reset(image, grey.size(), 0);
     const double min_area = std::max(16.0, p.min_area * s * s);
     const double max_area = p.max_area * grey.total();
     for (const auto &contour : contours) {
@@ -71,7 +75,7 @@ std::vector<auv_bin> find_bins_baseline(const cv::Mat &image, const auv_bin_para
         // out to the edge itself. 2 working pixels gave the baseline its best
         // recall on the benchmark (1 to 3 tried).
         q = grown(q, 2.0);
-        double score = bin_model_score(grey, &grey, q, p, 1.0);
+        double score = bin_model_score(grey, &grey, &colour, q, p, 1.0);
         if (score <= 0) continue;
         found.push_back(bin_from_interior(q, score, s, p));
     }

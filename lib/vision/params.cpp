@@ -19,7 +19,7 @@ const Field fields[] = {
     REAL_FIELD(max_area),      {"rays", INT, offsetof(auv_bin_params, rays)},
     REAL_FIELD(max_band),      REAL_FIELD(min_beyond),    REAL_FIELD(half_level),      REAL_FIELD(merge_px),     REAL_FIELD(min_coverage),
     REAL_FIELD(min_angle_deg), REAL_FIELD(max_angle_deg), REAL_FIELD(min_aspect),
-    REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(min_border_symmetry), REAL_FIELD(symmetry_reach), REAL_FIELD(max_band_grout), REAL_FIELD(min_floor_grout), REAL_FIELD(border_profiles), REAL_FIELD(max_dark_ratio), REAL_FIELD(haze_dark_ratio), REAL_FIELD(haze_low), REAL_FIELD(ridge_px), REAL_FIELD(ridge_step),
+    REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(min_border_symmetry), REAL_FIELD(symmetry_reach), REAL_FIELD(min_colour_excess), REAL_FIELD(max_band_grout), REAL_FIELD(min_floor_grout), REAL_FIELD(border_profiles), REAL_FIELD(max_dark_ratio), REAL_FIELD(haze_dark_ratio), REAL_FIELD(haze_low), REAL_FIELD(ridge_px), REAL_FIELD(ridge_step), REAL_FIELD(coarse_veil), REAL_FIELD(coarse_min_colour),
     REAL_FIELD(min_fill),      REAL_FIELD(min_cut_score), REAL_FIELD(bin_length),    REAL_FIELD(bin_width),
     REAL_FIELD(bin_border),
 };
@@ -60,6 +60,7 @@ void auv_bin_params_default(auv_bin_params *p)
     p->min_border_step = 8;
     p->min_border_symmetry = 0.03;
     p->symmetry_reach = 1;
+    p->min_colour_excess = 0.06;
     p->max_band_grout = 0.85;
     p->min_floor_grout = 3;
     p->border_profiles = 2;
@@ -68,6 +69,8 @@ void auv_bin_params_default(auv_bin_params *p)
     p->haze_low = 0.65;
     p->ridge_px = 10;
     p->ridge_step = 12;
+    p->coarse_veil = 0.65;
+    p->coarse_min_colour = 0.03;
     p->min_fill = 0.6;
     p->min_cut_score = 0.6;
     p->bin_length = 0.91;

@@ -91,6 +91,9 @@ typedef struct {
                                    (share of the edge's contrast; 0: not looked for) */
     double symmetry_reach;   /* bands from the edge's half-level crossing over which that
                                 symmetry is summed */
+    double min_colour_excess; /* a border that fails the step and the symmetry passes when its
+                                 sides lean out further in red than in blue by this (shares of
+                                 each channel's edge contrast; colour frames; 0: not looked for) */
     double max_band_grout;   /* grout through the band: the band's dark dips (grout lines) at
                                 most this times the floor's beyond, where the floor shows
                                 them (0: not looked at) */
@@ -108,6 +111,10 @@ typedef struct {
                                 pixels this far to either side (input pixels; 0: off) */
     double ridge_step;       /* by more than this (grey levels, normalised), and brighter than
                                 an interior may be (max_dark_ratio, in haze haze_dark_ratio) */
+    double coarse_veil;      /* a second search at half the working scale in colour frames whose
+                                veil share is at least this (above 1: never) */
+    double coarse_min_colour; /* that search's bins must show their border's colour excess (as
+                                 min_colour_excess) at least this much */
     double min_fill;         /* share of the candidate quadrilateral the region fills */
     double min_cut_score;    /* least score of a bin the image's side cuts (a corner out of view) */
     double bin_length;       /* the bin, metres, border included */

@@ -499,17 +499,18 @@ void bin_touched_by_dark_bars(void **)
                            "the ridges", 3.0, 8.0);
 }
 
-// In lib/scene's turbid water (beam attenuation turbidity, 1/m) at altitude
-// over palette's tiles: a bin at yaw, and in its place a borderless patch of
-// its interior's size; truth is the bin as placed in the pool, v the view both
-// frames are seen from.
+// Two frames of lib/scene seen with look from altitude over palette's tiles: a
+// bin at yaw, and in its place a borderless patch of its interior's size, the
+// marks on the floor in both; truth is the bin as placed in the pool, v the
+// view both frames are seen from.
 struct TurbidFrames {
     cv::Mat bin, patch;
     auv_pool_bin truth;
     View v;
 };
 
-TurbidFrames turbid_frames(double turbidity, double altitude, auv::scene::Palette palette, double yaw)
+TurbidFrames frames_with(const auv::scene::Look &look, double altitude, auv::scene::Palette palette, double yaw,
+                         const std::vector<auv::scene::Mark> &marks = {})
 {
     auv_pool with_bin = pool_around(), with_patch = pool_around();
     add_bin(with_bin, 0.1, -0.1, yaw);
@@ -521,15 +522,44 @@ TurbidFrames turbid_frames(double turbidity, double altitude, auv::scene::Palett
     patch.width = 0.45;
     patch.colour = cv::Scalar(30, 30, 30);
     View v = down_view(altitude, 0.0);
+    auto frame = [&](const auv_pool &pool, const std::vector<auv::scene::Mark> &on_floor) {
+        auv::scene::Renderer r(pool, 0.004, 5, on_floor, palette);
+        return r.render(v.cam, v.pos, v.heading, look);
+    };
+    std::vector<auv::scene::Mark> patch_marks = marks;
+    patch_marks.push_back(patch);
+    return {frame(with_bin, marks), frame(with_patch, patch_marks), with_bin.bins[0], v};
+}
+
+// Those frames in lib/scene's turbid water (beam attenuation turbidity, 1/m).
+TurbidFrames turbid_frames(double turbidity, double altitude, auv::scene::Palette palette, double yaw)
+{
     auv::scene::Look look;
     look.turbidity = turbidity;
     look.noise = 3;
     look.time = 12;
-    auto frame = [&](const auv_pool &pool, std::vector<auv::scene::Mark> marks) {
-        auv::scene::Renderer r(pool, 0.004, 5, marks, palette);
-        return r.render(v.cam, v.pos, v.heading, look);
-    };
-    return {frame(with_bin, {}), frame(with_patch, {patch}), with_bin.bins[0], v};
+    return frames_with(look, altitude, palette, yaw);
+}
+
+// Those frames in hazy water under the vehicle's shadow: turbidity at
+// altitude over palette's tiles, the light's exposure, a motion blur of
+// motion px along angle 0.04 and the shadow (depth, x, y) at time; marks on
+// the floor in both.
+TurbidFrames shadowed_frames(double turbidity, double altitude, auv::scene::Palette palette, double yaw,
+                             double time, double exposure, double motion, const double shadow[3],
+                             const std::vector<auv::scene::Mark> &marks = {})
+{
+    auv::scene::Look look;
+    look.turbidity = turbidity;
+    look.noise = 3;
+    look.time = time;
+    look.exposure = exposure;
+    look.motion_blur = motion;
+    look.motion_angle = 0.04;
+    look.shadow = shadow[0];
+    look.shadow_x = shadow[1];
+    look.shadow_y = shadow[2];
+    return frames_with(look, altitude, palette, yaw, marks);
 }
 
 // Those frames at yaw 0.3: the bin found by the defaults but not with
@@ -549,6 +579,8 @@ void border_blurred_into_the_edge(void **)
 {
     auv_bin_params step_only = params();
     step_only.min_border_symmetry = 0;
+    step_only.min_colour_excess = 0;  // lib/scene's white tiles are bluish: the colour shows it too
+    step_only.coarse_veil = 2;
     expect_turbid_bin_needs(0.9, 3.0, auv::scene::Palette::WHITE, step_only, "the symmetry");
 }
 
@@ -577,6 +609,61 @@ void symmetry_within_a_band(void **)
     two_bands.min_border_symmetry = 0.02;
     if (auv::vision::find_bins(f.patch, two_bands).empty())
         fail_msg("the patch is no bin with two bands either: the test no longer tests the reach");
+    assert_true(auv::vision::find_bins(f.patch, params()).empty());
+    std::vector<auv_bin> found = auv::vision::find_bins(f.bin, params());
+    assert_int_equal(found.size(), 1);
+    expect_bin(found, f.truth, f.v, 4.0, 12.0);
+}
+
+// The band's light in colour (min_colour_excess): in turbid water (0.89/m,
+// 3 m up) over pale blue tiles, two dark bars beside it and the vehicle's
+// shadow on it, the bin's border shows neither a step above the floor nor a
+// lean in the grey, but its blurred edge leans out further in red than in
+// blue (the white band against the tiles, which reflect red least). The
+// borderless patch in its place leans alike in every channel. Seen in grey,
+// the bin is lost.
+void band_shown_by_its_colour(void **)
+{
+    const double shadow[3] = {0.46, 0.57, 0.37};
+    const std::vector<auv::scene::Mark> bars = {{{-0.270, -0.305}, 2.595, 1.34, 0.051, cv::Scalar::all(54)},
+                                                {{-0.031, -0.458}, 3.012, 1.01, 0.067, cv::Scalar::all(50)}};
+    TurbidFrames f =
+        shadowed_frames(0.891, 3.037, auv::scene::Palette::PALE_BLUE, 2.795, 26.66, 1.05, 0, shadow, bars);
+    auv_bin_params grey_only = params();
+    grey_only.min_colour_excess = 0;
+    expect_found_only_with(f.bin, f.patch, f.truth, f.v, grey_only, "the colour", 4.0, 12.0);
+    // A grey frame has no colour to show: the check passes nothing there.
+    cv::Mat grey;
+    cv::cvtColor(f.bin, grey, cv::COLOR_BGR2GRAY);
+    assert_true(auv::vision::find_bins(grey, params()).empty());
+}
+
+// The coarse search (step 10, coarse_veil): in hazy water (0.71/m, 3.1 m up)
+// over pale blue tiles, under the vehicle's shadow and a motion blur of 3.5
+// px, the interior's ring of edges at the working scale has gaps and it leaks
+// into the floor; at half that scale the ring closes. The borderless patch in
+// its place is no bin either way.
+void coarse_search_in_haze(void **)
+{
+    const double shadow[3] = {0.48, 0.54, 0.42};
+    TurbidFrames f = shadowed_frames(0.712, 3.088, auv::scene::Palette::PALE_BLUE, 1.715, 15.25, 1.03, 3.53, shadow);
+    auv_bin_params no_coarse = params();
+    no_coarse.coarse_veil = 2;
+    expect_found_only_with(f.bin, f.patch, f.truth, f.v, no_coarse, "the coarse search", 4.0, 12.0);
+}
+
+// The coarse search's bins must show the band's colour (coarse_min_colour):
+// a borderless patch in hazy water (0.81/m, 2.9 m up) over pale blue tiles
+// passes the step at half the working scale (CLAHE's halo beside it), and is
+// no bin with the colour asked; the bin in its place is found.
+void coarse_search_asks_the_colour(void **)
+{
+    const double shadow[3] = {0.24, 0.46, 0.63};
+    TurbidFrames f = shadowed_frames(0.813, 2.858, auv::scene::Palette::PALE_BLUE, 1.396, 4.51, 0.90, 0, shadow);
+    auv_bin_params colour_unasked = params();
+    colour_unasked.coarse_min_colour = 0;
+    if (auv::vision::find_bins(f.patch, colour_unasked).empty())
+        fail_msg("the patch is no bin without the colour either: the test no longer tests it");
     assert_true(auv::vision::find_bins(f.patch, params()).empty());
     std::vector<auv_bin> found = auv::vision::find_bins(f.bin, params());
     assert_int_equal(found.size(), 1);
@@ -698,7 +785,7 @@ void params_by_name(void **)
         assert_true(auv_bin_params_get(&p, auv_bin_params_name(n), &v));
         n++;
     }
-    assert_int_equal(n, 34);
+    assert_int_equal(n, 37);
 }
 
 // The renderer is deterministic and draws what it is given where it belongs.
@@ -815,6 +902,9 @@ int main(void)
         cmocka_unit_test(grey_and_full_scale),
         cmocka_unit_test(c_api),
         cmocka_unit_test(checked_decode),
+        cmocka_unit_test(band_shown_by_its_colour),
+        cmocka_unit_test(coarse_search_in_haze),
+        cmocka_unit_test(coarse_search_asks_the_colour),
         cmocka_unit_test(params_by_name),
         cmocka_unit_test(renderer),
     };
