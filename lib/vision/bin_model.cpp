@@ -243,21 +243,19 @@ bool border_colour_excess(const cv::Mat planes[3], const Quad &q, double band, d
         if (!edge_levels(mean, n, t0, band, &e) || e.floor - e.inside < 5) continue;
         if (!rising_crossing(mean, n, t0, e.middle, &crossing)) continue;
         const double reach = std::min(reach_bands * band, crossing - t0);
-        double share[3], contrast[3];
+        double lean[3], contrast[3];
         bool ok = true;
         for (int c = 0; c < 3 && ok; c++) {
             EdgeLevels ec;
-            double lean;
             ok = edge_levels(profile[c], n, t0, band, &ec) &&
-                 outward_lean(profile[c], n, t0, crossing, ec.middle, reach, &lean);
-            contrast[c] = ec.floor - ec.inside;
-            share[c] = ok && contrast[c] > 0 ? lean / contrast[c] : 0;
+                 outward_lean(profile[c], n, t0, crossing, ec.middle, reach, &lean[c]);
+            contrast[c] = ok ? ec.floor - ec.inside : 0;
         }
         if (!ok) continue;
         const double least = std::min({contrast[0], contrast[1], contrast[2]});
         const double most = std::max({contrast[0], contrast[1], contrast[2]});
         if (least < 4 || least < 0.2 * most) return false;  // not dark in every channel
-        stats[seen++] = share[2] - share[0];                  // red less blue (planes: B, G, R)
+        stats[seen++] = lean[2] / contrast[2] - lean[0] / contrast[0];  // red less blue (planes: B, G, R)
     }
     if (seen < 2) return false;
     *median = lower_median(stats, seen);

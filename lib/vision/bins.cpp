@@ -829,13 +829,9 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
         coarse.s = s / 2;
         cv::resize(grey, coarse.small, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
         prepare(coarse, coarse.small, p, interior_bound);
-        const cv::Point2d k(double(w) / coarse.small.cols, double(h) / coarse.small.rows);
         search(coarse, p, interior_bound, nullptr, [&](const Candidate &c, const Region &r) {
-            Quad q;
-            for (size_t i = 0; i < 4; i++) {  // pixel centres: (x + 0.5) k - 0.5
-                const cv::Point2d v = c.q[i] + cv::Point2d(0.5, 0.5);
-                q[i] = cv::Point2d(v.x * k.x, v.y * k.y) - cv::Point2d(0.5, 0.5);
-            }
+            Quad q;  // in the working pixels, as the working pass's are in the input's
+            for (size_t i = 0; i < 4; i++) q[i] = to_input(c.q[i], coarse.s / s);
             return judge(coarse, c, r, q, p.coarse_min_colour);
         });
     }
