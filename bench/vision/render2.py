@@ -116,6 +116,52 @@ def tile_hash(ix, iy, salt):
     return ((h ^ (h >> 16)) & 0xFFFF) / 65535.0
 
 
+def place_bins(cam, rays, rng, want):
+    """Up to want bins ((centre, yaw) on the floor, 1.2 m apart at least) under cam
+    (rays: its rays a pixel apart): most well inside the view, the rest around its
+    edges."""
+    bins = []
+    for _ in range(200):
+        if len(bins) >= want:
+            break
+        inside = rng.uniform() < 0.7
+        lo, hi = (0.2, 0.8) if inside else (-0.1, 1.1)
+        u, v = int(np.clip(rng.uniform(lo, hi) * W, 0, W - 1)), int(np.clip(rng.uniform(lo, hi) * H, 0, H - 1))
+        d = rays[v, u]
+        if d[2] >= -1e-6:
+            continue
+        p = cam.C + d * (-cam.C[2] / d[2]) + np.append(rng.uniform(-0.05, 0.05, 2), 0)
+        if all(math.hypot(p[0] - b[0][0], p[1] - b[0][1]) > 1.2 for b in bins):
+            bins.append(((p[0], p[1]), rng.uniform(0, math.pi)))
+    return bins
+
+
+def bin_labels(cam, bins):
+    """The labels of the bins ((centre, yaw) on the floor) that cam sees: each one's
+    centre, corners (the whole bin, border included) and angle in pixels, and whether
+    it is fully in view; a bin wholly out of view has none."""
+    labels = []
+    for c, yaw in bins:
+        corners = [cam.project(p) for p in rect_corners(c, yaw, BIN_L, BIN_W)]
+        centre = cam.project((c[0], c[1], 0.0))
+        if any(p is None for p in corners) or centre is None:
+            continue
+        full = all(0 <= p[0] <= W - 1 and 0 <= p[1] <= H - 1 for p in corners)
+        quad = np.array(corners, np.float32)
+        frame_poly = np.array([[0, 0], [W - 1, 0], [W - 1, H - 1], [0, H - 1]], np.float32)
+        if cv2.contourArea(quad, True) < 0:
+            quad = quad[::-1].copy()
+        area, _ = cv2.intersectConvexConvex(quad, frame_poly)
+        if not full and area <= 1.0:
+            continue
+        labels.append({"center_px": [round(centre[0], 2), round(centre[1], 2)],
+                       "corners_px": [[round(p[0], 2), round(p[1], 2)] for p in corners],
+                       "angle_deg": round(math.degrees(math.atan2(corners[0][1] - corners[1][1],
+                                                                  corners[0][0] - corners[1][0])), 2),
+                       "full": bool(full)})
+    return labels
+
+
 def floor_colour(px, py, rng, palette, tile, grout, bins, objects, sun, time, borders=True):
     """Reflectance (RGB, 0..1) of the floor at world points px, py. With borders False the
     bins are drawn without their white border (the floor shows there, unshadowed; the
@@ -176,21 +222,9 @@ def frame(index, seed, out_dir, borders=True, noise=True):
                  rng.uniform(-0.175, 0.175))
 
     # Bins: 0 to 3, most well inside the view, the rest around its edges.
-    bins = []
     want = rng.choice([0, 1, 2, 3], p=[0.15, 0.45, 0.28, 0.12])
     rays = cam.rays(1)
-    for _ in range(200):
-        if len(bins) >= want:
-            break
-        inside = rng.uniform() < 0.7
-        lo, hi = (0.2, 0.8) if inside else (-0.1, 1.1)
-        u, v = int(np.clip(rng.uniform(lo, hi) * W, 0, W - 1)), int(np.clip(rng.uniform(lo, hi) * H, 0, H - 1))
-        d = rays[v, u]
-        if d[2] >= -1e-6:
-            continue
-        p = cam.C + d * (-cam.C[2] / d[2]) + np.append(rng.uniform(-0.05, 0.05, 2), 0)
-        if all(math.hypot(p[0] - b[0][0], p[1] - b[0][1]) > 1.2 for b in bins):
-            bins.append(((p[0], p[1]), rng.uniform(0, math.pi)))
+    bins = place_bins(cam, rays, rng, want)
 
     # Things that are not bins: path markers, lane ropes, drains, dark and white sheets.
     objects = []
@@ -300,42 +334,26 @@ def frame(index, seed, out_dir, borders=True, noise=True):
     if out_dir is not None:
         cv2.imwrite(os.path.join(out_dir, name), bgr, [cv2.IMWRITE_JPEG_QUALITY, quality])
 
-    labels = []
-    for c, yaw in bins:
-        corners = [cam.project(p) for p in rect_corners(c, yaw, BIN_L, BIN_W)]
-        centre = cam.project((c[0], c[1], 0.0))
-        if any(p is None for p in corners) or centre is None:
-            continue
-        full = all(0 <= p[0] <= W - 1 and 0 <= p[1] <= H - 1 for p in corners)
-        quad = np.array(corners, np.float32)
-        frame_poly = np.array([[0, 0], [W - 1, 0], [W - 1, H - 1], [0, H - 1]], np.float32)
-        if cv2.contourArea(quad, True) < 0:
-            quad = quad[::-1].copy()
-        area, _ = cv2.intersectConvexConvex(quad, frame_poly)
-        if not full and area <= 1.0:
-            continue
-        labels.append({"center_px": [round(centre[0], 2), round(centre[1], 2)],
-                       "corners_px": [[round(p[0], 2), round(p[1], 2)] for p in corners],
-                       "angle_deg": round(math.degrees(math.atan2(corners[0][1] - corners[1][1],
-                                                                  corners[0][0] - corners[1][0])), 2),
-                       "full": bool(full)})
+    labels = bin_labels(cam, bins)
     line = {"file": name, "altitude": round(alt, 3), "turbidity": round(turbidity, 3),
             "light": round(light, 3), "palette": str(palette), "cast": str(cast),
             "blur_px": round(max(motion, 2 * defocus), 2), "quality": quality, "bins": labels}
     return line if out_dir is not None else (line, clean, variance)
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(draw=frame, default_seed=11, doc=__doc__):
+    """The command line of a renderer whose draw(index, seed, out_dir) writes a frame
+    and returns its label line (render2's, and render3's)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--out", required=True)
     ap.add_argument("--count", type=int, default=600)
-    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--seed", type=int, default=default_seed)
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     cv2.setNumThreads(1)
     with open(os.path.join(args.out, "labels.jsonl"), "w") as f:
         for i in range(args.count):
-            f.write(json.dumps(frame(i, args.seed, args.out)) + "\n")
+            f.write(json.dumps(draw(i, args.seed, args.out)) + "\n")
 
 
 if __name__ == "__main__":

@@ -118,14 +118,16 @@ def test_generator_is_deterministic(bin_path, tmp_path):
     assert [hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(d.iterdir())] != digests[0]
 
 
-def test_second_renderer_is_deterministic_and_labels_its_conditions(tmp_path):
-    """bench/vision/render2.py (the second validation set's renderer): the same seed
-    gives the same frames and labels, another seed others; every frame carries the
-    conditions the benchmark groups by, and each bin's centre lies inside its corners."""
+@pytest.mark.parametrize('renderer', ['render2.py', 'render3.py'])
+def test_python_renderer_is_deterministic_and_labels_its_conditions(tmp_path, renderer):
+    """bench/vision/render2.py (the second validation set's renderer) and render3.py
+    (the held-out set's): the same seed gives the same frames and labels, another
+    seed others; every frame carries the conditions the benchmark groups by, and each
+    bin's centre lies inside its corners."""
     import os
     import sys
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    script = os.path.join(root, 'bench', 'vision', 'render2.py')
+    script = os.path.join(root, 'bench', 'vision', renderer)
     digests = []
     for name, seed in (('a', 4), ('b', 4), ('c', 5)):
         d = tmp_path / name
@@ -140,6 +142,44 @@ def test_second_renderer_is_deterministic_and_labels_its_conditions(tmp_path):
         for b in l['bins']:
             c = np.array(b['corners_px'])
             assert np.allclose(c.mean(axis=0), b['center_px'], atol=0.05 * np.ptp(c, axis=0).max() + 1)
+
+
+def test_held_out_renderer_draws_its_bins_where_it_labels_them(tmp_path):
+    """bench/vision/render3.py: in its clear frames each bin fully in view is where
+    its label says: the interior (the label's corners shrunk to the interior's
+    proportions) darker than the white border around it, in every frame looked at."""
+    import importlib.util
+    import os
+    import cv2
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    spec = importlib.util.spec_from_file_location('render3_t', os.path.join(root, 'bench', 'vision', 'render3.py'))
+    r3 = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(r3)
+    checked = 0
+    for i in range(40):
+        line = r3.frame(i, 4, str(tmp_path))
+        if line['turbidity'] >= 0.15 or line['lighting'] != 'sun':
+            continue
+        grey = cv2.cvtColor(cv2.imread(str(tmp_path / line['file'])), cv2.COLOR_BGR2GRAY).astype(float)
+        for b in (b for b in line['bins'] if b['full']):
+            c, corners = np.array(b['center_px']), np.array(b['corners_px'])
+            long_ = np.linalg.norm(corners[0] - corners[1]) > np.linalg.norm(corners[1] - corners[2])
+
+            def mask(f_long, f_short):
+                # corners[0] -> [1] runs along the bin's length (render2's rect_corners)
+                u, v = (corners[0] - corners[1]) / 2, (corners[1] - corners[2]) / 2
+                pts = [c + sx * f_long * u + sy * f_short * v for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+                m = np.zeros(grey.shape, np.uint8)
+                cv2.fillConvexPoly(m, np.round(np.array(pts)).astype(np.int32), 1)
+                return m.astype(bool)
+            assert long_
+            interior = mask(0.7 * 0.75 / 0.91, 0.7 * 0.45 / 0.61)
+            band = mask(0.96, 0.94) & ~mask((0.91 - 0.08) / 0.91, (0.61 - 0.08) / 0.61)
+            assert grey[interior].mean() + 40 < grey[band].mean(), (line['file'], b)
+            checked += 1
+        if checked >= 4:
+            break
+    assert checked >= 4
 
 
 def test_borderless_twin_differs_from_its_frame_only_by_the_borders(tmp_path):
