@@ -162,6 +162,21 @@ def bin_labels(cam, bins):
     return labels
 
 
+def motion_blur(img, length, rng):
+    """img smeared along a line length pixels long in a random direction (drawn from
+    rng only when length is over a pixel); img itself when it is not."""
+    if length <= 1:
+        return img
+    n = int(math.ceil(length)) | 1
+    kern = np.zeros((n, n), np.float32)
+    a = rng.uniform(0, math.pi)
+    m = (n - 1) / 2
+    cv2.line(kern, (int(round((m - math.cos(a) * length / 2) * 16)), int(round((m - math.sin(a) * length / 2) * 16))),
+             (int(round((m + math.cos(a) * length / 2) * 16)), int(round((m + math.sin(a) * length / 2) * 16))),
+             1.0, 1, cv2.LINE_AA, 4)
+    return cv2.filter2D(img, -1, kern / kern.sum())
+
+
 def floor_colour(px, py, rng, palette, tile, grout, bins, objects, sun, time, borders=True):
     """Reflectance (RGB, 0..1) of the floor at world points px, py. With borders False the
     bins are drawn without their white border (the floor shows there, unshadowed; the
@@ -314,15 +329,7 @@ def frame(index, seed, out_dir, borders=True, noise=True):
         r = max(1, int(round(defocus)))
         disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)).astype(np.float32)
         img = cv2.filter2D(img, -1, disc / disc.sum())
-    if motion > 1:
-        n = int(math.ceil(motion)) | 1
-        kern = np.zeros((n, n), np.float32)
-        a = rng.uniform(0, math.pi)
-        m = (n - 1) / 2
-        cv2.line(kern, (int(round((m - math.cos(a) * motion / 2) * 16)), int(round((m - math.sin(a) * motion / 2) * 16))),
-                 (int(round((m + math.cos(a) * motion / 2) * 16)), int(round((m + math.sin(a) * motion / 2) * 16))),
-                 1.0, 1, cv2.LINE_AA, 4)
-        img = cv2.filter2D(img, -1, kern / kern.sum())
+    img = motion_blur(img, motion, rng)
     img = np.clip(img, 0, 1) ** (1 / 2.2) * 255
     clean = img
     gauss = rng.normal(0, 1, img.shape)

@@ -28,19 +28,20 @@ render2.py): a pinhole is a pinhole. What makes the picture is its own:
   the water's own attenuation of the light gives it;
 - camera: auto-exposure to a mean grey, the light scale on top, imperfect
   white balance, the sRGB curve, shot and read noise, defocus as a Gaussian,
-  motion blur as a line, JPEG at quality 60 to 95 (4:2:0).
+  motion blur as a line (render2's), JPEG at quality 60 to 95 (4:2:0).
 """
-import importlib.util
 import math
 import os
+import sys
 
 import cv2
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-_spec = importlib.util.spec_from_file_location("render2", os.path.join(HERE, "render2.py"))
-render2 = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(render2)
+sys.path.insert(0, HERE)  # loader.py beside this file, also when it is loaded by its path (as the tests load it)
+from loader import load  # noqa: E402
+
+render2 = load("render2", os.path.join(HERE, "render2.py"))
 
 W, H, SS = render2.W, render2.H, render2.SS
 BIN_L, BIN_W, BIN_B = render2.BIN_L, render2.BIN_W, render2.BIN_B
@@ -228,14 +229,7 @@ def frame(index, seed, out_dir):
     img *= rng.uniform(0.92, 1.08, 3).astype(np.float32)
     if defocus > 0:
         img = cv2.GaussianBlur(img, (0, 0), defocus)
-    if motion > 1:
-        n = int(math.ceil(motion)) | 1
-        kern = np.zeros((n, n), np.float32)
-        a, m = rng.uniform(0, math.pi), (n - 1) / 2
-        e = (math.cos(a) * motion / 2, math.sin(a) * motion / 2)
-        cv2.line(kern, (int(round((m - e[0]) * 16)), int(round((m - e[1]) * 16))),
-                 (int(round((m + e[0]) * 16)), int(round((m + e[1]) * 16))), 1.0, 1, cv2.LINE_AA, 4)
-        img = cv2.filter2D(img, -1, kern / kern.sum())
+    img = render2.motion_blur(img, motion, rng)
     img = np.clip(img, 0, 1)
     img = np.where(img <= 0.0031308, 12.92 * img, 1.055 * img ** (1 / 2.4) - 0.055) * 255
     img = img + rng.normal(0, 1, img.shape) * np.sqrt(rng.uniform(0.2, 0.6) * img + rng.uniform(1, 12))

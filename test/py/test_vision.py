@@ -118,6 +118,17 @@ def test_generator_is_deterministic(bin_path, tmp_path):
     assert [hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(d.iterdir())] != digests[0]
 
 
+def bench_vision_module(name):
+    """bench/vision/NAME.py loaded by its path (bench/vision is no package)."""
+    import importlib.util
+    import os
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    spec = importlib.util.spec_from_file_location(name + '_t', os.path.join(root, 'bench', 'vision', name + '.py'))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.mark.parametrize('renderer', ['render2.py', 'render3.py'])
 def test_python_renderer_is_deterministic_and_labels_its_conditions(tmp_path, renderer):
     """bench/vision/render2.py (the second validation set's renderer) and render3.py
@@ -148,13 +159,8 @@ def test_held_out_renderer_draws_its_bins_where_it_labels_them(tmp_path):
     """bench/vision/render3.py: in its clear frames each bin fully in view is where
     its label says: the interior (the label's corners shrunk to the interior's
     proportions) darker than the white border around it, in every frame looked at."""
-    import importlib.util
-    import os
     import cv2
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    spec = importlib.util.spec_from_file_location('render3_t', os.path.join(root, 'bench', 'vision', 'render3.py'))
-    r3 = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(r3)
+    r3 = bench_vision_module('render3')
     checked = 0
     for i in range(40):
         line = r3.frame(i, 4, str(tmp_path))
@@ -188,13 +194,8 @@ def test_borderless_twin_differs_from_its_frame_only_by_the_borders(tmp_path):
     away from the bins (up to the exposure, which follows the frame's mean), and it
     differs where the borders were; twins.py gives each bin in view its d' and a bin
     partly out of view none."""
-    import importlib.util
-    import os
     import cv2
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    spec = importlib.util.spec_from_file_location('twins_t', os.path.join(root, 'bench', 'vision', 'twins.py'))
-    twins = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(twins)
+    twins = bench_vision_module('twins')
     r2 = twins.render2
     def one_small_bin(i):  # a frame whose only bin is fully in view, seen from high up
         line = r2.frame(i, 4, None, noise=False)[0]
