@@ -562,6 +562,18 @@ TurbidFrames shadowed_frames(double turbidity, double altitude, auv::scene::Pale
     return frames_with(look, altitude, palette, yaw, marks);
 }
 
+// The borderless patch passes for a bin with `without` (the defaults less a
+// rule) and not with the defaults; the bin in its place is found with them.
+void expect_patch_kept_out_only_by(const TurbidFrames &f, const auv_bin_params &without, const char *rule)
+{
+    if (auv::vision::find_bins(f.patch, without).empty())
+        fail_msg("the patch is no bin without %s either: the test no longer tests it", rule);
+    assert_true(auv::vision::find_bins(f.patch, params()).empty());
+    std::vector<auv_bin> found = auv::vision::find_bins(f.bin, params());
+    assert_int_equal(found.size(), 1);
+    expect_bin(found, f.truth, f.v, 4.0, 12.0);
+}
+
 // Those frames at yaw 0.3: the bin found by the defaults but not with
 // `without` (the rule turned off), the patch never (expect_found_only_with).
 void expect_turbid_bin_needs(double turbidity, double altitude, auv::scene::Palette palette,
@@ -607,12 +619,7 @@ void symmetry_within_a_band(void **)
     auv_bin_params two_bands = params();
     two_bands.symmetry_reach = 2;
     two_bands.min_border_symmetry = 0.02;
-    if (auv::vision::find_bins(f.patch, two_bands).empty())
-        fail_msg("the patch is no bin with two bands either: the test no longer tests the reach");
-    assert_true(auv::vision::find_bins(f.patch, params()).empty());
-    std::vector<auv_bin> found = auv::vision::find_bins(f.bin, params());
-    assert_int_equal(found.size(), 1);
-    expect_bin(found, f.truth, f.v, 4.0, 12.0);
+    expect_patch_kept_out_only_by(f, two_bands, "the reach of one band");
 }
 
 // The band's light in colour (min_colour_excess): in turbid water (0.89/m,
@@ -662,12 +669,7 @@ void coarse_search_asks_the_colour(void **)
     TurbidFrames f = shadowed_frames(0.813, 2.858, auv::scene::Palette::PALE_BLUE, 1.396, 4.51, 0.90, 0, shadow);
     auv_bin_params colour_unasked = params();
     colour_unasked.coarse_min_colour = 0;
-    if (auv::vision::find_bins(f.patch, colour_unasked).empty())
-        fail_msg("the patch is no bin without the colour either: the test no longer tests it");
-    assert_true(auv::vision::find_bins(f.patch, params()).empty());
-    std::vector<auv_bin> found = auv::vision::find_bins(f.bin, params());
-    assert_int_equal(found.size(), 1);
-    expect_bin(found, f.truth, f.v, 4.0, 12.0);
+    expect_patch_kept_out_only_by(f, colour_unasked, "the colour");
 }
 
 // The baseline finds a plain bin too (it is a real competitor, not a straw man).
