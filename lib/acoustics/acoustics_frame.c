@@ -22,12 +22,6 @@ uint16_t acoustics_crc16(const uint8_t *data, size_t len)
     return crc;
 }
 
-static void put16(uint8_t *p, unsigned v)
-{
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
-}
-
 auv_framing_result acoustics_frame_find(const uint8_t *buf, size_t len)
 {
     size_t k = 0;
@@ -74,8 +68,7 @@ int acoustics_decode(const uint8_t *pkt, size_t len, acoustics_packet *out)
         const uint8_t *q = pkt + P_PAIRS + PAIR_SIZE * i;
         out->a[i] = q[0];
         out->b[i] = q[1];
-        uint32_t raw = (uint32_t)q[2] | (uint32_t)q[3] << 8 | (uint32_t)q[4] << 16 | (uint32_t)q[5] << 24;
-        out->tdoa_s[i] = (int32_t)raw * TDOA_UNIT;
+        out->tdoa_s[i] = (int32_t)auv_framing_u32le(q + 2) * TDOA_UNIT;
         if (q[0] >= ACOUSTICS_MAX_HYDROPHONES || q[1] >= ACOUSTICS_MAX_HYDROPHONES || q[0] == q[1])
             return ACOUSTICS_DECODE_BAD_PAIR;
     }
@@ -94,8 +87,8 @@ size_t acoustics_encode(const acoustics_packet *p, uint8_t *out, size_t cap)
     out[P_SYNC1] = ACOUSTICS_SYNC1;
     out[P_VERSION] = ACOUSTICS_VERSION;
     out[P_LENGTH] = (uint8_t)n;
-    put16(out + P_SEQUENCE, p->sequence);
-    put16(out + P_FREQUENCY, (unsigned)lround(p->frequency_hz));
+    auv_framing_put_u16le(out + P_SEQUENCE, p->sequence);
+    auv_framing_put_u16le(out + P_FREQUENCY, (unsigned)lround(p->frequency_hz));
     out[P_NPAIRS] = (uint8_t)p->n_pairs;
     for (int i = 0; i < p->n_pairs; i++) {
         uint8_t *q = out + P_PAIRS + PAIR_SIZE * (size_t)i;
@@ -105,12 +98,8 @@ size_t acoustics_encode(const acoustics_packet *p, uint8_t *out, size_t cap)
             return 0;
         q[0] = p->a[i];
         q[1] = p->b[i];
-        uint32_t raw = (uint32_t)(int32_t)llround(ns);
-        q[2] = (uint8_t)raw;
-        q[3] = (uint8_t)(raw >> 8);
-        q[4] = (uint8_t)(raw >> 16);
-        q[5] = (uint8_t)(raw >> 24);
+        auv_framing_put_u32le(q + 2, (uint32_t)(int32_t)llround(ns));
     }
-    put16(out + HEAD + n, acoustics_crc16(out + P_VERSION, HEAD - P_VERSION + n));
+    auv_framing_put_u16le(out + HEAD + n, acoustics_crc16(out + P_VERSION, HEAD - P_VERSION + n));
     return total;
 }

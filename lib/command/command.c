@@ -1,6 +1,7 @@
 /* Operator commands' authentication: HMAC-SHA256 (GLib's GHmac) and a counter. */
 #include "command/command.h"
 
+#include "framing/framing.h"
 #include "log/log.h"
 
 #include <errno.h>
@@ -129,12 +130,6 @@ void auv_command_verifier_free(auv_command_verifier *v)
     g_free(v);
 }
 
-static uint8_t *put_be(uint8_t *p, uint64_t x, int bytes)
-{
-    for (int i = bytes - 1; i >= 0; i--) *p++ = (uint8_t)(x >> (8 * i));
-    return p;
-}
-
 size_t auv_command_message(const auv_command_t *c, uint8_t *out, size_t len)
 {
     const char *name = c->name ? c->name : "", *arg = c->argument ? c->argument : "";
@@ -144,14 +139,17 @@ size_t auv_command_message(const auv_command_t *c, uint8_t *out, size_t len)
     uint8_t *p = out;
     memcpy(p, TAG, sizeof TAG);
     p += sizeof TAG;
-    p = put_be(p, (uint64_t)c->utime, 8);
-    p = put_be(p, (uint64_t)nn, 4);
+    auv_framing_put_u64be(p, (uint64_t)c->utime);
+    p += 8;
+    auv_framing_put_u32be(p, (uint32_t)nn);
+    p += 4;
     memcpy(p, name, nn);
     p += nn;
-    p = put_be(p, (uint64_t)na, 4);
+    auv_framing_put_u32be(p, (uint32_t)na);
+    p += 4;
     memcpy(p, arg, na);
     p += na;
-    put_be(p, (uint64_t)c->counter, 8);
+    auv_framing_put_u64be(p, (uint64_t)c->counter);
     return need;
 }
 

@@ -62,11 +62,77 @@ static inline auv_framing_result auv_framing_ok(size_t k, size_t length)
     return r;
 }
 
+/* A record's fields in its protocol's byte order: the project's one copy of each
+ * reader and writer (a writer stores the low bits of v). */
+
 /* A record's 16-bit little-endian field at p (PD0 and the hydrophone board
  * both send their fields low byte first). */
 static inline unsigned auv_framing_u16le(const uint8_t *p)
 {
     return (unsigned)p[0] | (unsigned)p[1] << 8;
+}
+
+/* 32-bit little-endian: the hydrophone board's time differences. */
+static inline uint32_t auv_framing_u32le(const uint8_t *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+/* 16-bit little-endian writes: PD0 ensembles and hydrophone packets (the simulator's side). */
+static inline void auv_framing_put_u16le(uint8_t *p, unsigned v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+}
+
+/* 32-bit little-endian writes: PD0's 32-bit fields, the hydrophone board's time differences. */
+static inline void auv_framing_put_u32le(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+    p[2] = (uint8_t)(v >> 16);
+    p[3] = (uint8_t)(v >> 24);
+}
+
+/* 16-bit big-endian: JPEG's segment lengths and frame sizes. */
+static inline unsigned auv_framing_u16be(const uint8_t *p)
+{
+    return (unsigned)p[0] << 8 | (unsigned)p[1];
+}
+
+/* 16-bit big-endian writes: the DAC journal's records (Modbus sends high byte first). */
+static inline void auv_framing_put_u16be(uint8_t *p, unsigned v)
+{
+    p[0] = (uint8_t)(v >> 8);
+    p[1] = (uint8_t)v;
+}
+
+/* 32-bit big-endian: LCM's log file format (its events' lengths), the journal's timers, PNG's header. */
+static inline uint32_t auv_framing_u32be(const uint8_t *p)
+{
+    return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | (uint32_t)p[3];
+}
+
+/* 32-bit big-endian writes: the journal's records (as LCM's log format) and a signed command's message. */
+static inline void auv_framing_put_u32be(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)(v >> 24);
+    p[1] = (uint8_t)(v >> 16);
+    p[2] = (uint8_t)(v >> 8);
+    p[3] = (uint8_t)v;
+}
+
+/* 64-bit big-endian: LCM's log file format (an event's number and timestamp). */
+static inline uint64_t auv_framing_u64be(const uint8_t *p)
+{
+    return (uint64_t)auv_framing_u32be(p) << 32 | auv_framing_u32be(p + 4);
+}
+
+/* 64-bit big-endian writes: LCM's log file format (an event's number) and a signed command's message. */
+static inline void auv_framing_put_u64be(uint8_t *p, uint64_t v)
+{
+    auv_framing_put_u32be(p, (uint32_t)(v >> 32));
+    auv_framing_put_u32be(p + 4, (uint32_t)v);
 }
 
 /* Larger than the largest record of any protocol here (a PD0 ensemble is at

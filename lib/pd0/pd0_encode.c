@@ -8,18 +8,6 @@
 
 enum { FIXED_BYTES = 59, VARIABLE_BYTES = 65, BT_BYTES = 81, N_TYPES = 3 };
 
-static void put_u16(uint8_t *p, unsigned v)
-{
-    p[0] = (uint8_t)(v & 0xff);
-    p[1] = (uint8_t)((v >> 8) & 0xff);
-}
-
-static void put_u32(uint8_t *p, uint32_t v)
-{
-    put_u16(p, v & 0xffff);
-    put_u16(p + 2, v >> 16);
-}
-
 /* Rounds x * scale into [lo, hi]; NaN becomes fallback. */
 static long scaled(double x, double scale, long lo, long hi, long fallback)
 {
@@ -33,7 +21,7 @@ static long scaled(double x, double scale, long lo, long hi, long fallback)
 static void fixed_leader(const pd0_encode_input *e, uint8_t *p)
 {
     memset(p, 0, FIXED_BYTES);
-    put_u16(p + 0, 0x0000);
+    auv_framing_put_u16le(p + 0, 0x0000);
     p[2] = 16;                  /* CPU firmware version and revision of a Workhorse */
     p[3] = 30;
     /* System configuration LSB: 600 kHz (011), convex beams, transducer attached, bit 7 = up. */
@@ -44,37 +32,37 @@ static void fixed_leader(const pd0_encode_input *e, uint8_t *p)
     p[7] = 13;                  /* lag length */
     p[8] = 4;                   /* beams */
     p[9] = 0;                   /* no water-profile cells: bottom track only */
-    put_u16(p + 10, 1);         /* pings per ensemble */
-    put_u16(p + 12, 50);        /* depth cell length, cm */
-    put_u16(p + 14, 88);        /* blank after transmit, cm */
+    auv_framing_put_u16le(p + 10, 1); /* pings per ensemble */
+    auv_framing_put_u16le(p + 12, 50); /* depth cell length, cm */
+    auv_framing_put_u16le(p + 14, 88); /* blank after transmit, cm */
     p[16] = 1;                  /* profiling mode */
     p[17] = 64;                 /* low correlation threshold */
     p[18] = 1;                  /* code repetitions */
     p[19] = 0;                  /* percent good minimum */
-    put_u16(p + 20, 2000);      /* error velocity maximum, mm/s */
+    auv_framing_put_u16le(p + 20, 2000); /* error velocity maximum, mm/s */
     p[22] = 0; p[23] = 0; p[24] = 12; /* time per ping: 0:00.12 */
     /* Coordinate transformation: frame in bits 3-4; tilts used, 3-beam solutions allowed. */
     p[25] = (uint8_t)(((unsigned)(e->coord & 3) << 3) | 0x04 | 0x02);
-    put_u16(p + 26, 0);         /* heading alignment: the mounting is the vehicle configuration's business */
-    put_u16(p + 28, 0);         /* heading bias */
+    auv_framing_put_u16le(p + 26, 0); /* heading alignment: the mounting is the vehicle configuration's business */
+    auv_framing_put_u16le(p + 28, 0); /* heading bias */
     p[30] = 0x7d;               /* sensor source: sound speed, depth, heading, pitch, roll, temperature */
     p[31] = 0x3d;               /* sensors available */
-    put_u16(p + 32, 100);       /* bin 1 distance, cm */
-    put_u16(p + 34, 50);        /* transmit pulse length, cm */
+    auv_framing_put_u16le(p + 32, 100); /* bin 1 distance, cm */
+    auv_framing_put_u16le(p + 34, 50); /* transmit pulse length, cm */
     p[36] = 1; p[37] = 5;       /* reference layer average */
     p[38] = 50;                 /* false target threshold */
-    put_u16(p + 40, 0);         /* transmit lag distance */
+    auv_framing_put_u16le(p + 40, 0); /* transmit lag distance */
     /* 42-49 CPU board serial number, 50-51 bandwidth, 52 power, 54-57 serial number: zeros are valid */
     p[52] = 255;
-    put_u32(p + 54, 4242);
+    auv_framing_put_u32le(p + 54, 4242);
     p[58] = (uint8_t)e->beam_angle_deg;
 }
 
 static void variable_leader(const pd0_encode_input *e, uint8_t *p)
 {
     memset(p, 0, VARIABLE_BYTES);
-    put_u16(p + 0, 0x0080);
-    put_u16(p + 2, e->ensemble & 0xffff);
+    auv_framing_put_u16le(p + 0, 0x0080);
+    auv_framing_put_u16le(p + 2, e->ensemble & 0xffff);
     p[4] = (uint8_t)(e->year % 100);
     p[5] = (uint8_t)e->month;
     p[6] = (uint8_t)e->day;
@@ -83,19 +71,19 @@ static void variable_leader(const pd0_encode_input *e, uint8_t *p)
     p[9] = (uint8_t)e->second;
     p[10] = (uint8_t)e->hundredths;
     p[11] = (uint8_t)((e->ensemble >> 16) & 0xff);
-    put_u16(p + 12, 0);         /* built-in test: no errors */
-    put_u16(p + 14, (unsigned)scaled(e->sound_speed, 1, 1400, 1600, 1500));
-    put_u16(p + 16, (unsigned)scaled(e->transducer_depth, 10, 0, 65535, 0));
+    auv_framing_put_u16le(p + 12, 0); /* built-in test: no errors */
+    auv_framing_put_u16le(p + 14, (unsigned)scaled(e->sound_speed, 1, 1400, 1600, 1500));
+    auv_framing_put_u16le(p + 16, (unsigned)scaled(e->transducer_depth, 10, 0, 65535, 0));
     double heading = fmod(e->heading_deg, 360.0);
     if (heading < 0) heading += 360.0;
-    put_u16(p + 18, (unsigned)scaled(heading, 100, 0, 35999, 0));
-    put_u16(p + 20, (unsigned)(uint16_t)(int16_t)scaled(e->pitch_deg, 100, -20000, 20000, 0));
-    put_u16(p + 22, (unsigned)(uint16_t)(int16_t)scaled(e->roll_deg, 100, -20000, 20000, 0));
-    put_u16(p + 24, (unsigned)scaled(e->salinity_ppt, 1, 0, 40, 0));
-    put_u16(p + 26, (unsigned)(uint16_t)(int16_t)scaled(e->temperature_c, 100, -500, 4000, 2000));
+    auv_framing_put_u16le(p + 18, (unsigned)scaled(heading, 100, 0, 35999, 0));
+    auv_framing_put_u16le(p + 20, (unsigned)(uint16_t)(int16_t)scaled(e->pitch_deg, 100, -20000, 20000, 0));
+    auv_framing_put_u16le(p + 22, (unsigned)(uint16_t)(int16_t)scaled(e->roll_deg, 100, -20000, 20000, 0));
+    auv_framing_put_u16le(p + 24, (unsigned)scaled(e->salinity_ppt, 1, 0, 40, 0));
+    auv_framing_put_u16le(p + 26, (unsigned)(uint16_t)(int16_t)scaled(e->temperature_c, 100, -500, 4000, 2000));
     /* 28-30 minimum pre-ping wait, 31-33 attitude deviations, 34-41 ADC, 42-45 error status: zero */
     /* pressure in decapascals: rho g h for fresh water, 1 m = 980.665 daPa */
-    put_u32(p + 48, (uint32_t)scaled(e->transducer_depth, 980.665, 0, 2147483647L, 0));
+    auv_framing_put_u32le(p + 48, (uint32_t)scaled(e->transducer_depth, 980.665, 0, 2147483647L, 0));
     p[57] = (uint8_t)(e->year / 100);
     p[58] = (uint8_t)(e->year % 100);
     p[59] = (uint8_t)e->month;
@@ -109,31 +97,31 @@ static void variable_leader(const pd0_encode_input *e, uint8_t *p)
 static void bottom_track(const pd0_encode_input *e, uint8_t *p)
 {
     memset(p, 0, BT_BYTES);
-    put_u16(p + 0, 0x0600);
-    put_u16(p + 2, 1);          /* pings per ensemble */
-    put_u16(p + 4, 400);        /* delay before reacquire */
+    auv_framing_put_u16le(p + 0, 0x0600);
+    auv_framing_put_u16le(p + 2, 1); /* pings per ensemble */
+    auv_framing_put_u16le(p + 4, 400); /* delay before reacquire */
     p[6] = 220;                 /* correlation minimum */
     p[7] = 30;                  /* evaluation amplitude minimum */
     p[8] = 0;                   /* percent good minimum */
     p[9] = 5;                   /* bottom-track mode */
-    put_u16(p + 10, 1000);      /* error velocity maximum, mm/s */
+    auv_framing_put_u16le(p + 10, 1000); /* error velocity maximum, mm/s */
     for (int i = 0; i < 4; i++) {
         long cm = scaled(e->bt_range[i], 100, 0, 0xffffffL, 0);
         bool valid = e->bt_valid[i] && isfinite(e->bt_velocity[i]);
-        put_u16(p + 16 + 2 * i, (unsigned)(cm & 0xffff));
+        auv_framing_put_u16le(p + 16 + 2 * i, (unsigned)(cm & 0xffff));
         p[77 + i] = (uint8_t)((cm >> 16) & 0xff);
         long mm = valid ? scaled(e->bt_velocity[i], 1000, -32767, 32767, -32768) : -32768;
-        put_u16(p + 24 + 2 * i, (unsigned)(uint16_t)(int16_t)mm);
+        auv_framing_put_u16le(p + 24 + 2 * i, (unsigned)(uint16_t)(int16_t)mm);
         p[32 + i] = valid ? 250 : 0;  /* correlation */
         p[36 + i] = valid ? 120 : 0;  /* evaluation amplitude */
         p[40 + i] = valid ? 100 : 0;  /* percent good */
         p[72 + i] = valid ? 150 : 40; /* RSSI */
     }
-    put_u16(p + 44, 20);        /* reference layer: min, near, far (dm) */
-    put_u16(p + 46, 88);
-    put_u16(p + 48, 320);
-    for (int i = 0; i < 4; i++) put_u16(p + 50 + 2 * i, 0x8000); /* no reference-layer velocity */
-    put_u16(p + 70, 2000);      /* maximum tracking depth, dm */
+    auv_framing_put_u16le(p + 44, 20); /* reference layer: min, near, far (dm) */
+    auv_framing_put_u16le(p + 46, 88);
+    auv_framing_put_u16le(p + 48, 320);
+    for (int i = 0; i < 4; i++) auv_framing_put_u16le(p + 50 + 2 * i, 0x8000); /* no reference-layer velocity */
+    auv_framing_put_u16le(p + 70, 2000); /* maximum tracking depth, dm */
     p[76] = 1;                  /* gain: high */
 }
 
@@ -145,21 +133,21 @@ size_t pd0_encode(const pd0_encode_input *e, uint8_t *out, size_t cap)
     if (cap < total + 2) return 0;
     out[0] = 0x7f;
     out[1] = 0x7f;
-    put_u16(out + 2, (unsigned)total); /* bytes in the ensemble, checksum excluded */
+    auv_framing_put_u16le(out + 2, (unsigned)total); /* bytes in the ensemble, checksum excluded */
     out[4] = 0;
     out[5] = (uint8_t)n_types;
     size_t off = header;
-    put_u16(out + 6, (unsigned)off);
+    auv_framing_put_u16le(out + 6, (unsigned)off);
     fixed_leader(e, out + off);
     off += FIXED_BYTES;
-    put_u16(out + 8, (unsigned)off);
+    auv_framing_put_u16le(out + 8, (unsigned)off);
     variable_leader(e, out + off);
     off += VARIABLE_BYTES;
     if (e->has_bottom_track) {
-        put_u16(out + 10, (unsigned)off);
+        auv_framing_put_u16le(out + 10, (unsigned)off);
         bottom_track(e, out + off);
         off += BT_BYTES;
     }
-    put_u16(out + total, pd0_checksum(out, total));
+    auv_framing_put_u16le(out + total, pd0_checksum(out, total));
     return total + 2;
 }

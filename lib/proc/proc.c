@@ -1,6 +1,7 @@
 #include "proc/proc.h"
 
 #include "clock/clock.h"
+#include "framing/framing.h"
 #include "log/log.h"
 
 #include <auv_heartbeat_t.h>
@@ -164,19 +165,6 @@ static void journal(auv_proc *p, const char *channel, const void *data, size_t l
     }
 }
 
-static void put_be32(uint8_t *b, uint32_t v)
-{
-    b[0] = (uint8_t)(v >> 24);
-    b[1] = (uint8_t)(v >> 16);
-    b[2] = (uint8_t)(v >> 8);
-    b[3] = (uint8_t)v;
-}
-
-static uint32_t get_be32(const uint8_t *b)
-{
-    return (uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | b[3];
-}
-
 static void journal_prefixed(auv_proc *p, const char *prefix, const char *label, const void *data, size_t len)
 {
     char channel[300];
@@ -331,7 +319,7 @@ static void on_journal_event(auv_proc *p, const char *channel, const lcm_recv_bu
 {
     const uint8_t *data = rbuf->data;
     if (!strcmp(channel, "@timer")) {
-        if (rbuf->data_size == 4) run_timer(p, (int)(int32_t)get_be32(data));
+        if (rbuf->data_size == 4) run_timer(p, (int)(int32_t)auv_framing_u32be(data));
     } else if (!strcmp(channel, "@end")) {
         auv_proc_stop(p, 0);
     } else if (!strncmp(channel, "@read/", 6)) {
@@ -379,9 +367,9 @@ static void on_wrapped(const lcm_recv_buf_t *rbuf, const char *channel, void *us
         /* 64 bits of checksum: an hour holds 10^5 messages of a channel, where 32
          * bits alone would give two of them the same reference. */
         uint8_t ref[12];
-        put_be32(ref, (uint32_t)crc32(0L, rbuf->data, rbuf->data_size));
-        put_be32(ref + 4, (uint32_t)adler32(1L, rbuf->data, rbuf->data_size));
-        put_be32(ref + 8, rbuf->data_size);
+        auv_framing_put_u32be(ref, (uint32_t)crc32(0L, rbuf->data, rbuf->data_size));
+        auv_framing_put_u32be(ref + 4, (uint32_t)adler32(1L, rbuf->data, rbuf->data_size));
+        auv_framing_put_u32be(ref + 8, rbuf->data_size);
         journal_prefixed(p, "@lcm/", channel, ref, sizeof ref);
     }
 }
@@ -868,7 +856,7 @@ static void run_timer(auv_proc *p, int id)
     }
     p->timers[id].fn(p, p->timers[id].user);
     uint8_t b[4];
-    put_be32(b, (uint32_t)id);
+    auv_framing_put_u32be(b, (uint32_t)id);
     journal(p, "@timer", b, sizeof b);
 }
 

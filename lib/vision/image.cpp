@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "framing/framing.h"
 #include "vision/vision.h"
 
 struct auv_image {
@@ -69,9 +70,6 @@ namespace {
 // bytes can ask for gigabytes (the fuzzer found a 2.4 GB allocation).
 const double kMaxDecodePixels = 4096.0 * 4096.0;
 
-uint32_t be16(const uint8_t *p) { return uint32_t(p[0]) << 8 | p[1]; }
-uint32_t be32(const uint8_t *p) { return be16(p) << 16 | be16(p + 2); }
-
 // The size a JPEG's frame header (SOFn) declares; false when none is found
 // before the scan starts.
 bool jpeg_size(const uint8_t *d, size_t len, uint32_t *w, uint32_t *h)
@@ -89,12 +87,12 @@ bool jpeg_size(const uint8_t *d, size_t len, uint32_t *w, uint32_t *h)
             continue;
         }
         if (m == 0xD9 || m == 0xDA) return false;  // end, or the scan before any frame header
-        size_t seg = be16(d + i + 2);
+        size_t seg = auv_framing_u16be(d + i + 2);
         bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
         if (sof) {
             if (i + 9 > len) return false;
-            *h = be16(d + i + 5);
-            *w = be16(d + i + 7);
+            *h = auv_framing_u16be(d + i + 5);
+            *w = auv_framing_u16be(d + i + 7);
             return true;
         }
         if (seg < 2) return false;
@@ -132,8 +130,8 @@ auv_image *auv_image_decode_checked(const uint8_t *data, size_t len, int width, 
             return nullptr;
         }
     } else if (len >= 24 && memcmp(data, png, 8) == 0 && memcmp(data + 12, "IHDR", 4) == 0) {
-        hw = be32(data + 16);
-        hh = be32(data + 20);
+        hw = auv_framing_u32be(data + 16);
+        hh = auv_framing_u32be(data + 20);
     } else {
         snprintf(err, errlen, "%zu bytes that are not a JPEG or PNG", len);
         return nullptr;

@@ -2,6 +2,7 @@
 #include "link.h"
 
 #include "clock/clock.h"
+#include "framing/framing.h"
 #include "log/log.h"
 
 #include <errno.h>
@@ -16,12 +17,9 @@ static void journal_write(dac_link *l, char kind, int addr, const uint16_t *valu
     uint8_t b[3 + 2 * (AUV_DAC_MAX_OUTPUTS + 1)];
     int len = 3;
     b[0] = (uint8_t)kind;
-    b[1] = (uint8_t)(addr >> 8);
-    b[2] = (uint8_t)addr;
-    for (int i = 0; i < n && i <= AUV_DAC_MAX_OUTPUTS; i++) {
-        b[len++] = (uint8_t)(values[i] >> 8);
-        b[len++] = (uint8_t)values[i];
-    }
+    auv_framing_put_u16be(b + 1, (unsigned)addr);
+    for (int i = 0; i < n && i <= AUV_DAC_MAX_OUTPUTS; i++, len += 2)
+        auv_framing_put_u16be(b + len, values[i]);
     if (l->proc)
         auv_proc_device_write(l->proc, JOURNAL_LABEL, b, (size_t)len);
     errno = saved;

@@ -13,6 +13,7 @@
  * and the recovery are each reported once. Channels and payloads pass unchanged, so the
  * log stays a valid LCM log. */
 #include "clock/clock.h"
+#include "framing/framing.h"
 #include "log/log.h"
 #include "proc/proc.h"
 
@@ -108,12 +109,6 @@ static void flush_pending(writer *w)
     }
 }
 
-static uint32_t be32(const char *b)
-{
-    const unsigned char *u = (const unsigned char *)b;
-    return (uint32_t)u[0] << 24 | (uint32_t)u[1] << 16 | (uint32_t)u[2] << 8 | u[3];
-}
-
 /* Appends n bytes to a buffer that grows by doubling (from first). 0, or -1 out of memory. */
 static int append(char **data, size_t *len, size_t *cap, const char *buf, size_t n, size_t first)
 {
@@ -146,13 +141,8 @@ static void take(writer *w, const char *buf, size_t n)
         return;
     }
     /* the event's number: its place in this log (each logger numbers its own from 0) */
-    for (int i = 0; i < 8; i++) w->pending[at + 4 + (size_t)i] = (char)(w->next_event >> (56 - 8 * i));
+    auv_framing_put_u64be((uint8_t *)w->pending + at + 4, (uint64_t)w->next_event);
     w->next_event++;
-}
-
-static int64_t be64(const char *b)
-{
-    return (int64_t)((uint64_t)be32(b) << 32 | be32(b + 4));
 }
 
 /* The whole event at the head of what a FIFO gave (bytes that do not begin an event, never
@@ -161,16 +151,16 @@ static int64_t be64(const char *b)
 static int head_event(fifo_in *f, int64_t *timestamp, size_t *whole)
 {
     while (f->part_len - f->head >= EVENT_HEADER) {
-        const char *e = f->part + f->head;
-        uint32_t channel_len = be32(e + 20), data_len = be32(e + 24);
-        if (be32(e) != EVENT_SYNC || channel_len > 256 || data_len > MAX_EVENT) {
+        const uint8_t *e = (const uint8_t *)f->part + f->head;
+        uint32_t channel_len = auv_framing_u32be(e + 20), data_len = auv_framing_u32be(e + 24);
+        if (auv_framing_u32be(e) != EVENT_SYNC || channel_len > 256 || data_len > MAX_EVENT) {
             if (!f->lost_sync) auv_error(f->path, "bytes that are not an LCM event; skipped to the next one");
             f->lost_sync = true;
             f->head++;
             continue;
         }
         *whole = EVENT_HEADER + channel_len + data_len;
-        *timestamp = be64(e + 12);
+        *timestamp = (int64_t)auv_framing_u64be(e + 12);
         return f->part_len - f->head >= *whole;
     }
     return 0;
@@ -207,7 +197,7 @@ static void merge(writer *w, bool all)
         }
         if (!best || (waiting && !all && best_t > now - HOLD_US)) break;
         const char *e = best->part + best->head;
-        if (!(be32(e + 20) == strlen(SYNC_CHANNEL) && !memcmp(e + EVENT_HEADER, SYNC_CHANNEL, strlen(SYNC_CHANNEL))))
+        if (!(auv_framing_u32be((const uint8_t *)e + 20) == strlen(SYNC_CHANNEL) && !memcmp(e + EVENT_HEADER, SYNC_CHANNEL, strlen(SYNC_CHANNEL))))
             take(w, e, best_n);
         best->head += best_n;
     }
