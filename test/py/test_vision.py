@@ -3,10 +3,13 @@ frames from the generator with known answers; bad input named and skipped;
 the generator deterministic from its seed."""
 import hashlib
 import json
+import pathlib
 import subprocess
 
 import numpy as np
 import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture
@@ -102,6 +105,36 @@ def test_options(bin_path, frames):
         assert r.returncode == 64 and r.stdout == ''
     r = subprocess.run([bin_path('vision')], capture_output=True, text=True)
     assert r.returncode == 64 and 'usage' in r.stderr
+
+
+def test_params_prints_every_parameter_as_documented(bin_path):
+    """auv-vision params: every parameter by name with its value; --set changes one
+    and is checked as bins' is; and each, with its default, is in docs/vision.md's
+    table of parameters (so the table cannot fall behind the code)."""
+    r = subprocess.run([bin_path('vision'), 'params'], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    params = json.loads(r.stdout)
+    assert params['scale'] == 0.5 and params['rays'] == 72 and params['bin_border'] == 0.08
+    r = subprocess.run([bin_path('vision'), 'params', '--set', 'scale=1', '--set', 'rays=36'],
+                       capture_output=True, text=True)
+    assert json.loads(r.stdout) == dict(params, scale=1, rays=36)
+    for bad in (['--set', 'no_such=1'], ['--set', 'scale=x'], ['extra']):
+        r = subprocess.run([bin_path('vision'), 'params', *bad], capture_output=True, text=True)
+        assert r.returncode == 64 and r.stdout == '' and bad[-1] in r.stderr
+    doc = (ROOT / 'docs' / 'vision.md').read_text()
+    table = doc.split('### Parameters', 1)[1].split('\n## ', 1)[0]
+    documented = {}
+    for row in table.splitlines():
+        cells = [c.strip() for c in row.strip('|').split('|')]
+        if len(cells) < 3 or not cells[0].startswith('`'):
+            continue
+        names = [n.strip(' `') for n in cells[0].split(',')]
+        defaults = [float(v) for v in cells[1].split(',')]
+        assert len(names) == len(defaults), row
+        documented.update(zip(names, defaults))
+    assert documented.keys() == params.keys(), set(documented) ^ set(params)
+    for name, value in params.items():
+        assert documented[name] == pytest.approx(value), name
 
 
 def test_generator_is_deterministic(bin_path, tmp_path):

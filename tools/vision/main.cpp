@@ -1,5 +1,7 @@
-// auv-vision: runs the bin detector over image files, one JSON line each.
+// auv-vision: runs the bin detector over image files, one JSON line each,
+// or prints its parameters.
 //   auv-vision bins [--baseline] [--trace] [--set NAME=VALUE]... IMAGE...
+//   auv-vision params [--set NAME=VALUE]...
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -25,7 +27,50 @@ const char usage[] =
     "  --trace       (ours) adds \"regions\": [{\"center_px\": [x, y], \"pixels\": N,\n"
     "                \"fate\": F}, ...]: each region of an interior's size and the step\n"
     "                that dropped it (\"bin model\", \"too large\", ...) or \"found\"\n"
-    "  --set N=V     a detector parameter (docs/vision.md), e.g. --set scale=1\n";
+    "  --set N=V     a detector parameter (docs/vision.md), e.g. --set scale=1\n"
+    "usage: auv-vision params [--set NAME=VALUE]...\n"
+    "  Prints the detector's parameters, as --set leaves them, as one JSON object\n"
+    "  {\"scale\": 0.5, ...}\n";
+
+// --set NAME=VALUE's argument into params; false (with a message) when it is
+// not a number for one of the detector's parameters.
+bool set_param(auv_bin_params &params, const char *arg)
+{
+    const char *eq = strchr(arg, '=');
+    char *end = nullptr;
+    std::string name = eq ? std::string(arg, size_t(eq - arg)) : arg;
+    double v = eq ? strtod(eq + 1, &end) : 0;
+    if (!eq || end == eq + 1 || *end || auv_bin_params_set(&params, name.c_str(), v) != 0) {
+        fprintf(stderr, "auv-vision: --set %s: expected NAME=NUMBER with a parameter of docs/vision.md\n", arg);
+        return false;
+    }
+    return true;
+}
+
+// auv-vision params: every parameter by name, in the order of auv_bin_params.
+int print_params(int argc, char **argv)
+{
+    auv_bin_params params;
+    auv_bin_params_default(&params);
+    for (int i = 2; i < argc; i++) {
+        if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) {
+            if (!set_param(params, argv[++i])) return 64;
+        } else {
+            fprintf(stderr, "auv-vision: params: unknown argument %s\n%s", argv[i], usage);
+            return 64;
+        }
+    }
+    std::string line = "{";
+    for (size_t i = 0; const char *name = auv_bin_params_name(i); i++) {
+        double v = 0;
+        auv_bin_params_get(&params, name, &v);
+        char buf[128];
+        snprintf(buf, sizeof buf, "%s\"%s\": %.17g", i ? ", " : "", name, v);
+        line += buf;
+    }
+    puts((line + "}").c_str());
+    return 0;
+}
 
 std::string json_string(const char *s)
 {
@@ -91,6 +136,7 @@ void print_result(const char *file, const std::vector<auv_bin> &bins, double ms,
 int main(int argc, char **argv)
 {
     bool help = argc >= 2 && strcmp(argv[1], "--help") == 0;
+    if (argc >= 2 && strcmp(argv[1], "params") == 0) return print_params(argc, argv);
     if (argc < 2 || strcmp(argv[1], "bins") != 0) {
         fputs(usage, help ? stdout : stderr);
         return help ? 0 : 64;
@@ -105,15 +151,7 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[i], "--trace") == 0) {
             traced = true;
         } else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) {
-            const char *eq = strchr(argv[++i], '=');
-            char *end = nullptr;
-            std::string name = eq ? std::string(argv[i], size_t(eq - argv[i])) : argv[i];
-            double v = eq ? strtod(eq + 1, &end) : 0;
-            if (!eq || end == eq + 1 || *end || auv_bin_params_set(&params, name.c_str(), v) != 0) {
-                fprintf(stderr, "auv-vision: --set %s: expected NAME=NUMBER with a parameter of "
-                                "docs/vision.md\n", argv[i]);
-                return 64;
-            }
+            if (!set_param(params, argv[++i])) return 64;
         } else if (strcmp(argv[i], "--") == 0) {
             for (i++; i < argc; i++) files.push_back(argv[i]);
         } else if (argv[i][0] == '-' && argv[i][1]) {
