@@ -139,6 +139,45 @@ def test_sigterm_stops_everything(tmp_path, lcm_url):
     assert 'stopped before the mission ended' in (run_dir / 'events.log').read_text()
 
 
+def test_a_wrapped_component_is_stopped_with_its_wrapper(tmp_path, lcm_url):
+    """A component started through a wrapper (launch.<key>, as a profiler or a remote shell
+    is) that does not pass SIGTERM on: the shell here forks the dac and waits. Stopping the
+    run stops the dac under it too, and killing the wrapper mid-mission takes the dac with
+    it before the component is started again: a dac left running would go on holding the
+    DAC module's link after the supervisor had let it go."""
+    wrapper = 'launch.dmm32="sh -c \'\\"$0\\" \\"$@\\"; exit $?\'"'
+    p, run_dir = start(tmp_path, lcm_url, x=20, warp=2, extra=['--set', wrapper])
+    try:
+        wrapped_dac_stops_with_its_wrapper(p, run_dir)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        for pid, _ in processes_of(run_dir):  # what a failure left behind
+            os.kill(pid, signal.SIGKILL)
+
+
+def wrapped_dac_stops_with_its_wrapper(p, run_dir):
+    first = wait_for_component(run_dir, 'dac')
+    assert first, 'auv-dac never started'
+    shells = [pid for pid, cmd in processes_of(run_dir) if os.path.basename(cmd[0]) == 'sh']
+    assert len(shells) == 1, processes_of(run_dir)
+    os.kill(shells[0], signal.SIGKILL)  # the wrapper dies; the dac under it would live on
+    deadline = time.time() + 20
+    dacs = []
+    while time.time() < deadline:
+        dacs = [pid for pid, cmd in processes_of(run_dir) if component_name(cmd) == 'dac']
+        if dacs and first not in dacs:
+            break
+        time.sleep(0.05)
+    assert dacs and first not in dacs, 'the first dac (pid %d) outlived its wrapper: %s' % (first, dacs)
+    assert len(dacs) == 1, dacs
+    p.send_signal(signal.SIGTERM)
+    out, _ = p.communicate(timeout=60)
+    assert p.returncode == 143, out
+    assert processes_of(run_dir) == [], out
+
+
 def test_a_component_that_stops_heartbeating_is_restarted(tmp_path, lcm_url):
     p, run_dir = start(tmp_path, lcm_url, x=6, warp=5)
     victim = wait_for_component(run_dir, 'depth')
