@@ -255,3 +255,39 @@ def test_borderless_twin_differs_from_its_frame_only_by_the_borders(tmp_path):
     _, d = twins.detectability(4, index)
     assert [x is None for x in d] == [not b['full'] for b in line['bins']]
     assert all(x > 0 for x in d if x is not None)
+
+
+def test_benchmark_names_where_each_missed_bin_was_lost(capsys):
+    """bench/vision/run's attribution of a miss (its `--misses` list and the counts
+    by step): the traced region nearest the bin's centre, within half its short side
+    and no larger than twice its interior, gives the step; a region farther off or
+    as large as the floor does not, and the bin has no region of its own."""
+    import importlib.machinery
+    import importlib.util
+    path = str(ROOT / 'bench' / 'vision' / 'run')
+    loader = importlib.machinery.SourceFileLoader('bench_vision_run_t', path)
+    spec = importlib.util.spec_from_loader('bench_vision_run_t', loader)
+    run = importlib.util.module_from_spec(spec)
+    loader.exec_module(run)
+    # A bin 100 x 60 px at (200, 150); its interior's share of its area from the bin's
+    # default dimensions (0.75 x 0.45 of 0.91 x 0.61).
+    corners = [[150, 120], [250, 120], [250, 180], [150, 180]]
+    share = 0.75 * 0.45 / (0.91 * 0.61)
+    interior = share * 100 * 60
+    frame = {'file': 'f.jpg', 'turbidity': 0.7, 'light': 0.6, 'palette': 'white', 'blur_px': 3.0,
+             'altitude': 3.1, 'bins': [{'center_px': [200, 150], 'corners_px': corners, 'full': True}]}
+
+    def traced(*regions):
+        return {'f.jpg': {'regions': [{'center_px': c, 'pixels': n, 'fate': fate} for c, n, fate in regions]}}
+
+    assert run.fate_of(frame, 0, traced(([205, 152], interior, 'coverage'), ([260, 150], interior, 'bin model')),
+                       share) == 'coverage'
+    assert run.fate_of(frame, 0, traced(([231, 150], interior, 'coverage')), share) == 'no region of its own'
+    assert run.fate_of(frame, 0, traced(([200, 150], 2.5 * interior, 'too large')), share) == 'no region of its own'
+    scored = [{'missed': [0], 'fp': 2}]
+    assert run.where_lost([frame], scored, traced(([201, 149], interior, 'bin model')), share) == {'bin model': 1}
+    run.list_misses([frame], scored, traced(([201, 149], interior, 'bin model')), share)
+    out = capsys.readouterr().out.splitlines()
+    assert out == ['  missed f.jpg at (200, 150): bin model; turbidity 0.7 light 0.6 palette white blur_px 3.0 '
+                   'altitude 3.1',
+                   '  false positives in f.jpg: 2; turbidity 0.7 light 0.6 palette white blur_px 3.0 altitude 3.1']
