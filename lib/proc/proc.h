@@ -64,6 +64,14 @@ lcm_t *auv_proc_lcm(auv_proc *p);
  * and read by the loop like the main one; in a replay, on a log, or when the frames'
  * URL is the main one, it is auv_proc_lcm(p). */
 lcm_t *auv_proc_frames_lcm(auv_proc *p);
+/* The most frames a frame subscription keeps waiting in liblcm's queue (set with
+ * auv_frame_event_t_subscription_set_queue_capacity; liblcm's default is 30). A frame is
+ * tens of KB, and a process that lags needs the next frame, not a backlog: with the
+ * default, each stall of the behavior process left up to 30 frames a camera waiting and
+ * its memory grew by megabytes (docs/running.md). liblcm drops what arrives while the
+ * queue is full, as it would the newer of the default's 30; the frames' logger, a process
+ * of its own, still records every frame. In a replay from a log nothing waits. */
+#define AUV_FRAMES_QUEUE_DEPTH 2
 /* The frames' URL for a main URL: $AUV_FRAMES_URL if set (the supervisor sets it from
  * lcm.frames_url), else for udpm the same group on the next port. Writes it to out and
  * returns 1 if frames go elsewhere than url, 0 if on url itself. */

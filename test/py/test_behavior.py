@@ -175,6 +175,65 @@ main() { missionTimeLimit(100); queueBehavior(new Wait()); }
     assert 'time limit of' not in (run_dir / 'events.log').read_text()
 
 
+
+SLOW_FRAMES_MISSION = r"""
+behavior Slow {
+  real frames = 0;
+  real work = 0;
+  method onEnter(robot, t) { startDownCamera(1); }
+  method onFrame(robot, t, camera, image) {
+    frames += 1;
+    for (i = 0; i < 3000000; i += 1) { work += 0.5; }
+  }
+  method onThink(robot, t) { if (t > 5) leave(); }
+  method toString() { return "Slow"; }
+}
+main() { queueBehavior(new Slow()); }
+"""
+
+
+def test_a_lagging_behavior_is_not_handed_a_backlog_of_frames(bin_path, proc_env, lcm_url, tmp_path, run_dir):
+    """Frames come far faster than the behavior's onFrame can take them (50 a second,
+    each handler three million rounds of a loop, tens of ms). liblcm keeps at most
+    AUV_FRAMES_QUEUE_DEPTH (lib/proc/proc.h, 2) of them waiting while the handlers run,
+    so once the behavior lags each tick names the few that waited, not a backlog: with
+    liblcm's default of 30 every tick named about 30, the handlers took seconds a tick,
+    the behavior's heartbeat lapsed and its memory grew by megabytes. Most frames are
+    never handed to it at all (the frames' logger still records them)."""
+    lis = Listener(lcm_url, ['TICK'])
+    lc = lcm.LCM(auvtools.frames_url(lcm_url))
+    payload = bytes(40000)  # a frame's size; the behavior reads no pixel of it here
+    sent = []
+
+    def feed(p):
+        seq = 0
+        while p.poll() is None and seq < 1000:
+            f = auv.frame_event_t()
+            f.utime = int(time.time() * 1e6)
+            f.camera, f.sequence, f.width, f.height, f.channels, f.encoding = 'down', seq, 640, 480, 3, 'jpeg'
+            f.size, f.data = len(payload), payload
+            f.n_detections, f.detections = 0, []
+            lc.publish('FRAME_DOWN', f.encode())
+            sent.append(seq)
+            seq += 1
+            time.sleep(0.02)
+
+    code, out, err = run_behavior(bin_path, proc_env, SLOW_FRAMES_MISSION, tmp_path, ['--budget', '100000000'],
+                                  warp='1', during=feed)
+    time.sleep(0.3)
+    lis.stop()
+    assert code == 0, err
+    named = [sum(1 for c in t.input_channel[:t.n_inputs] if c == 'FRAME_DOWN') for t in lis.got['TICK']]
+    assert len(sent) > 150 and sum(named) > 20  # frames flowed, and the behavior took some
+    assert sum(named) < 0.8 * len(sent)  # it lagged: frames were dropped, never handed to it
+    # The first ticks name what came before the behavior lagged. After them a tick names
+    # what waited while the handlers ran (2) and what came in the tick's 100 ms after
+    # them (about 5): never the 30 or more liblcm's default queue kept.
+    with_frames = [i for i, n in enumerate(named) if n]
+    lagging = named[with_frames[1] + 1:]
+    assert len(lagging) > 10 and max(lagging) <= 16, named
+
+
 FRAME_MISSION = r'''
 behavior Looker {
   real frames = 0;
