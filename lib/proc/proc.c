@@ -695,6 +695,13 @@ lcm_t *auv_proc_frames_lcm(auv_proc *p)
     auv_info("frames on %s", url);
     return p->frames_lcm;
 }
+auv_frame_event_t_subscription_t *auv_proc_subscribe_frames(auv_proc *p, const char *channel,
+                                                             auv_frame_event_t_handler_t handler, void *user)
+{
+    auv_frame_event_t_subscription_t *s = auv_frame_event_t_subscribe(auv_proc_frames_lcm(p), channel, handler, user);
+    if (s) auv_frame_event_t_subscription_set_queue_capacity(s, AUV_FRAMES_QUEUE_DEPTH);
+    return s;
+}
 const char *auv_proc_name(const auv_proc *p) { return p->name; }
 const char *auv_proc_replay_out(const auv_proc *p) { return p->replay_out; }
 const auv_config *auv_proc_config(const auv_proc *p) { return p->config; }

@@ -24,6 +24,8 @@
 
 #include "config/config.h"
 
+#include <auv_frame_event_t.h>
+
 #include <lcm/lcm.h>
 #include <stdbool.h>
 #include <stddef.h>
@@ -64,14 +66,17 @@ lcm_t *auv_proc_lcm(auv_proc *p);
  * and read by the loop like the main one; in a replay, on a log, or when the frames'
  * URL is the main one, it is auv_proc_lcm(p). */
 lcm_t *auv_proc_frames_lcm(auv_proc *p);
-/* The most frames a frame subscription keeps waiting in liblcm's queue (set with
- * auv_frame_event_t_subscription_set_queue_capacity; liblcm's default is 30). A frame is
- * tens of KB, and a process that lags needs the next frame, not a backlog: with the
- * default, each stall of the behavior process left up to 30 frames a camera waiting and
- * its memory grew by megabytes (docs/running.md). liblcm drops what arrives while the
- * queue is full, as it would the newer of the default's 30; the frames' logger, a process
- * of its own, still records every frame. In a replay from a log nothing waits. */
+/* Subscribes handler to a channel of frame events on auv_proc_frames_lcm(p) (unsubscribe
+ * there), keeping at most AUV_FRAMES_QUEUE_DEPTH of its frames waiting in liblcm's queue
+ * (liblcm's default is 30 a subscription). A frame is tens of KB, and a process that lags
+ * needs the next frame, not a backlog: with the default, a behavior whose handlers could
+ * not keep up was handed up to 30 frames a camera a tick, its heartbeat lapsed and its
+ * memory grew by megabytes (docs/running.md). liblcm drops a frame that arrives while the
+ * queue is full; the frames' logger, a process of its own, still records it. In a replay
+ * from a log nothing waits. */
 #define AUV_FRAMES_QUEUE_DEPTH 2
+auv_frame_event_t_subscription_t *auv_proc_subscribe_frames(auv_proc *p, const char *channel,
+                                                             auv_frame_event_t_handler_t handler, void *user);
 /* The frames' URL for a main URL: $AUV_FRAMES_URL if set (the supervisor sets it from
  * lcm.frames_url), else for udpm the same group on the next port. Writes it to out and
  * returns 1 if frames go elsewhere than url, 0 if on url itself. */

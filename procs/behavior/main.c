@@ -348,10 +348,8 @@ int main(int argc, char **argv)
         auv_tick_t_subscription_t *s_tick = auv_tick_t_subscribe(lcm, "TICK", on_tick, &m);
         auv_vehicle_state_t_subscription_t *s_state = auv_vehicle_state_t_subscribe(lcm, "STATE", on_state, &m);
         lcm_t *frames = auv_proc_frames_lcm(p); /* the cameras' events travel on the frames' group */
-        auv_frame_event_t_subscription_t *s_front = auv_frame_event_t_subscribe(frames, "FRAME_FRONT", on_frame, &m);
-        auv_frame_event_t_subscription_t *s_down = auv_frame_event_t_subscribe(frames, "FRAME_DOWN", on_frame, &m);
-        auv_frame_event_t_subscription_set_queue_capacity(s_front, AUV_FRAMES_QUEUE_DEPTH);
-        auv_frame_event_t_subscription_set_queue_capacity(s_down, AUV_FRAMES_QUEUE_DEPTH);
+        auv_frame_event_t_subscription_t *s_front = auv_proc_subscribe_frames(p, "FRAME_FRONT", on_frame, &m);
+        auv_frame_event_t_subscription_t *s_down = auv_proc_subscribe_frames(p, "FRAME_DOWN", on_frame, &m);
         auv_ping_t_subscription_t *s_ping = auv_ping_t_subscribe(lcm, "PING", on_ping, &m);
         if (!m.replay) m.commands = auv_command_verifier_for(p);
         auv_command_t_subscription_t *s_command = auv_command_t_subscribe(lcm, "COMMAND", on_command, &m);

@@ -288,9 +288,7 @@ void start(Camera *cam, const auv_camera_cmd_t *cmd)
                   cmd->mode == AUV_CAMERA_CMD_T_MODE_GREY ? "grey" : "colour", cmd->rate);
     if (cam->from_sim) {
         cam->last_sim_utime = 0;
-        cam->sim_sub = auv_frame_event_t_subscribe(auv_proc_frames_lcm(cam->proc), cam->sim_channel.c_str(),
-                                                   on_sim_frame, cam);
-        auv_frame_event_t_subscription_set_queue_capacity(cam->sim_sub, AUV_FRAMES_QUEUE_DEPTH);
+        cam->sim_sub = auv_proc_subscribe_frames(cam->proc, cam->sim_channel.c_str(), on_sim_frame, cam);
         auv_proc_set_state(cam->proc, AUV_HEARTBEAT_T_STATE_OK, "streaming");
         return;
     }

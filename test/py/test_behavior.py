@@ -175,7 +175,6 @@ main() { missionTimeLimit(100); queueBehavior(new Wait()); }
     assert 'time limit of' not in (run_dir / 'events.log').read_text()
 
 
-
 SLOW_FRAMES_MISSION = r"""
 behavior Slow {
   real frames = 0;
@@ -195,7 +194,7 @@ main() { queueBehavior(new Slow()); }
 def test_a_lagging_behavior_is_not_handed_a_backlog_of_frames(bin_path, proc_env, lcm_url, tmp_path, run_dir):
     """Frames come far faster than the behavior's onFrame can take them (50 a second,
     each handler three million rounds of a loop, tens of ms). liblcm keeps at most
-    AUV_FRAMES_QUEUE_DEPTH (lib/proc/proc.h, 2) of them waiting while the handlers run,
+    AUV_FRAMES_QUEUE_DEPTH (2; auv_proc_subscribe_frames, lib/proc) of them waiting while the handlers run,
     so once the behavior lags each tick names the few that waited, not a backlog: with
     liblcm's default of 30 every tick named about 30, the handlers took seconds a tick,
     the behavior's heartbeat lapsed and its memory grew by megabytes. Most frames are
