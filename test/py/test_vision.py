@@ -152,13 +152,13 @@ def test_generator_is_deterministic(bin_path, tmp_path):
 
 
 def bench_vision_module(name):
-    """bench/vision/NAME.py loaded by its path (bench/vision is no package)."""
+    """bench/vision/NAME loaded by its path (bench/vision is no package; `run`, the
+    benchmark, has no .py)."""
+    import importlib.machinery
     import importlib.util
-    import os
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    spec = importlib.util.spec_from_file_location(name + '_t', os.path.join(root, 'bench', 'vision', name + '.py'))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    loader = importlib.machinery.SourceFileLoader(name.replace('.', '_') + '_t', str(ROOT / 'bench' / 'vision' / name))
+    module = importlib.util.module_from_spec(importlib.util.spec_from_loader(loader.name, loader))
+    loader.exec_module(module)
     return module
 
 
@@ -193,7 +193,7 @@ def test_held_out_renderer_draws_its_bins_where_it_labels_them(tmp_path):
     its label says: the interior (the label's corners shrunk to the interior's
     proportions) darker than the white border around it, in every frame looked at."""
     import cv2
-    r3 = bench_vision_module('render3')
+    r3 = bench_vision_module('render3.py')
     checked = 0
     for i in range(40):
         line = r3.frame(i, 4, str(tmp_path))
@@ -228,7 +228,7 @@ def test_borderless_twin_differs_from_its_frame_only_by_the_borders(tmp_path):
     differs where the borders were; twins.py gives each bin in view its d' and a bin
     partly out of view none."""
     import cv2
-    twins = bench_vision_module('twins')
+    twins = bench_vision_module('twins.py')
     r2 = twins.render2
     def one_small_bin(i):  # a frame whose only bin is fully in view, seen from high up
         line = r2.frame(i, 4, None, noise=False)[0]
@@ -262,13 +262,7 @@ def test_benchmark_names_where_each_missed_bin_was_lost(capsys):
     by step): the traced region nearest the bin's centre, within half its short side
     and no larger than twice its interior, gives the step; a region farther off or
     as large as the floor does not, and the bin has no region of its own."""
-    import importlib.machinery
-    import importlib.util
-    path = str(ROOT / 'bench' / 'vision' / 'run')
-    loader = importlib.machinery.SourceFileLoader('bench_vision_run_t', path)
-    spec = importlib.util.spec_from_loader('bench_vision_run_t', loader)
-    run = importlib.util.module_from_spec(spec)
-    loader.exec_module(run)
+    run = bench_vision_module('run')
     # A bin 100 x 60 px at (200, 150); its interior's share of its area from the bin's
     # default dimensions (0.75 x 0.45 of 0.91 x 0.61).
     corners = [[150, 120], [250, 120], [250, 180], [150, 180]]
