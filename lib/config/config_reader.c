@@ -19,6 +19,13 @@ static void record(auv_config_reader *r, const char *key, const char *message)
     if (r->report) r->report(r->user, key, message);
 }
 
+/* Where key is set ("FILE:LINE"), or unset, what stands for it. */
+static const char *place(const auv_config *cfg, const char *key, const char *unset)
+{
+    const char *where = auv_config_where(cfg, key);
+    return where ? where : unset;
+}
+
 void auv_config_reader_fail(auv_config_reader *r, const char *key, const char *fmt, ...)
 {
     char why[400], message[sizeof r->error];
@@ -26,16 +33,14 @@ void auv_config_reader_fail(auv_config_reader *r, const char *key, const char *f
     va_start(ap, fmt);
     vsnprintf(why, sizeof why, fmt, ap);
     va_end(ap);
-    const char *where = auv_config_where(r->cfg, key);
-    snprintf(message, sizeof message, "%s (%s): %s", key, where ? where : "default", why);
+    snprintf(message, sizeof message, "%s (%s): %s", key, place(r->cfg, key, "default"), why);
     record(r, key, message);
 }
 
 int auv_config_section_error(const auv_config *cfg, const char *what, const char *key, const char *why,
                              char *err, size_t errlen)
 {
-    const char *where = auv_config_where(cfg, key);
-    snprintf(err, errlen, "%s (%s): %s", what, where ? where : "defaults", why);
+    snprintf(err, errlen, "%s (%s): %s", what, place(cfg, key, "defaults"), why);
     return -1;
 }
 
