@@ -83,6 +83,39 @@ class Sim:
         self.stop()
 
 
+def write_run_conf(run_dir, config=SIM_CONF):
+    """run_dir/run.conf: config, then the simulator's sim-devices.conf, included as the
+    supervisor includes them, so a process started on it opens the simulated devices."""
+    run_dir = pathlib.Path(run_dir)
+    run_conf = run_dir / 'run.conf'
+    run_conf.write_text('include "%s";\ninclude "%s";\n' % (config, run_dir / 'sim-devices.conf'))
+    return run_conf
+
+
+def run_on_sim_devices(bin_path, name, run_dir, env, lcm_url, channel, msg_type, seconds):
+    """Runs the device process `name` (auv-dvl: 'dvl') on a running simulator's devices
+    (write_run_conf) for seconds, then terminates it: every `channel` message (decoded as
+    msg_type) heard meanwhile. Its output is in run_dir/<name>.out."""
+    import lcm
+    run_dir = pathlib.Path(run_dir)
+    run_conf = write_run_conf(run_dir)
+    lc = lcm.LCM(lcm_url)
+    msgs = []
+    lc.subscribe(channel, lambda c, d: msgs.append(msg_type.decode(d)))
+    out = open(run_dir / ('%s.out' % name), 'wb')
+    proc = subprocess.Popen([bin_path(name), '--config', str(run_conf)], env=env, stdout=out,
+                            stderr=subprocess.STDOUT)
+    try:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            lc.handle_timeout(50)
+    finally:
+        proc.terminate()
+        proc.wait(5)
+        out.close()
+    return msgs
+
+
 def open_raw(path):
     """Opens a pseudo-terminal's slave side raw and non-blocking, as a device process would."""
     import termios

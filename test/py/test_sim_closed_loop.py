@@ -16,7 +16,7 @@ import time
 import pytest
 
 import auvtools  # on the path from conftest
-from simrun import SIM_CONF, Sim, Truth, load_config
+from simrun import Sim, Truth, load_config, write_run_conf
 
 TARGET = (5.0, 3.0, -1.5)
 HEADING = math.pi / 2
@@ -94,8 +94,7 @@ def test_waypoint_reached_and_held_at_warp(warp, bin_path, run_dir, proc_env, lc
     procs = []
     with Sim(bin_path('sim'), run_dir, env, sets=SETS) as sim:
         truth = Truth(lcm_url)
-        run_conf = run_dir / 'run.conf'
-        run_conf.write_text('include "%s";\ninclude "%s";\n' % (SIM_CONF, run_dir / 'sim-devices.conf'))
+        run_conf = write_run_conf(run_dir)
         try:
             for p in PROCS:
                 out = open(run_dir / ('%s.out' % p), 'wb')

@@ -8,11 +8,10 @@ import math
 import os
 import struct
 import subprocess
-import time
 
 import pytest
 
-from simrun import Sim, Truth, open_raw, read_for
+from simrun import Sim, Truth, open_raw, read_for, run_on_sim_devices
 
 
 def decode_pd0(data):
@@ -59,6 +58,17 @@ MOVING = ['sim.start_position=[2,1,-2]', 'sim.start_heading=0.6', 'sim.start_vel
           'sim.start_yaw_rate=0.3', 'sim.dvl_dropout=0', 'sim.dvl_beam_dropout=0']
 
 
+def ping_and_read(sim, seconds):
+    """Starts the simulated DVL pinging (CS, as auv-dvl does) on its line opened raw: what
+    it sends within seconds."""
+    fd = open_raw(sim.devices['dvl.device'])
+    try:
+        os.write(fd, b'CS\r')
+        return read_for(fd, seconds)
+    finally:
+        os.close(fd)
+
+
 def point_velocity(t, lever):
     """World velocity of a point fixed to the vehicle (truth velocity plus omega x r)."""
     c, s = math.cos(t.heading), math.sin(t.heading)
@@ -96,12 +106,7 @@ def test_dvl_is_silent_until_cs_then_streams_at_8_hz(moving_sim):
 def test_dvl_velocity_heading_and_range_follow_the_truth_through_the_mounting(moving_sim):
     sim, truth, coord = moving_sim
     zero_heading, angle_to_forward, lever = -3 * math.pi / 4, 3 * math.pi / 4, (0, 0.25, 0)
-    fd = open_raw(sim.devices['dvl.device'])
-    try:
-        os.write(fd, b'CS\r')
-        data = read_for(fd, 1.5)
-    finally:
-        os.close(fd)
+    data = ping_and_read(sim, 1.5)
     ens = decode_pd0(data)
     assert len(ens) >= 8
     checked = 0
@@ -135,12 +140,7 @@ def test_dvl_velocity_heading_and_range_follow_the_truth_through_the_mounting(mo
 
 def test_project_decoder_reads_the_simulated_stream(moving_sim, bin_path, tmp_path):
     sim, truth, coord = moving_sim
-    fd = open_raw(sim.devices['dvl.device'])
-    try:
-        os.write(fd, b'CS\r')
-        data = read_for(fd, 1.5)
-    finally:
-        os.close(fd)
+    data = ping_and_read(sim, 1.5)
     raw = tmp_path / 'sim.pd0'
     raw.write_bytes(data)
     mine = decode_pd0(data)
@@ -159,12 +159,7 @@ def test_project_decoder_reads_the_simulated_stream(moving_sim, bin_path, tmp_pa
 def test_dvl_drops_out_as_configured(bin_path, run_dir, proc_env):
     with Sim(bin_path('sim'), run_dir, proc_env, warp=10,
              sets=['sim.dvl_dropout=0.3', 'sim.dvl_beam_dropout=0.3', 'sim.start_position=[0,0,-1]']) as sim:
-        fd = open_raw(sim.devices['dvl.device'])
-        try:
-            os.write(fd, b'CS\r')
-            data = read_for(fd, 2.0)
-        finally:
-            os.close(fd)
+        data = ping_and_read(sim, 2.0)
     ens = decode_pd0(data)
     assert len(ens) > 100
     lost = sum(1 for e in ens if e['bt_velocity'][0] is None)
@@ -181,28 +176,11 @@ def test_dvl_drops_out_as_configured(bin_path, run_dir, proc_env):
 def test_the_dvl_process_recovers_heading_and_velocity_in_every_frame(coord, bin_path, run_dir, proc_env, lcm_url):
     """auv-dvl on the simulator's line, with the mounting of config/sim.conf: its STATE
     heading and world velocity are the truth's."""
-    import lcm
     from auv import vehicle_state_t
-    from simrun import SIM_CONF
     sets = MOVING[:4] + ['sim.dvl_coord="%s"' % coord, 'sim.dvl_dropout=0']
-    with Sim(bin_path('sim'), run_dir, proc_env, sets=sets) as sim:
+    with Sim(bin_path('sim'), run_dir, proc_env, sets=sets):
         truth = Truth(lcm_url)
-        run_conf = run_dir / 'run.conf'
-        run_conf.write_text('include "%s";\ninclude "%s";\n' % (SIM_CONF, run_dir / 'sim-devices.conf'))
-        lc = lcm.LCM(lcm_url)
-        states = []
-        lc.subscribe('STATE', lambda c, d: states.append(vehicle_state_t.decode(d)))
-        out = open(run_dir / 'dvl.out', 'wb')
-        dvl = subprocess.Popen([bin_path('dvl'), '--config', str(run_conf)], env=proc_env, stdout=out,
-                               stderr=subprocess.STDOUT)
-        try:
-            end = time.monotonic() + 3
-            while time.monotonic() < end:
-                lc.handle_timeout(50)
-        finally:
-            dvl.terminate()
-            dvl.wait(5)
-            out.close()
+        states = run_on_sim_devices(bin_path, 'dvl', run_dir, proc_env, lcm_url, 'STATE', vehicle_state_t, 3)
         truth_msgs = truth.all()
         truth.close()
     good = [s for s in states if s.velocity_valid and s.heading_valid]
@@ -224,12 +202,7 @@ OVER_A_BIN = ['dvl.angle_to_forward=0', 'dvl.offset_from_center=[0,0,0]', 'sim.s
 
 def dvl_capture(bin_path, run_dir, proc_env, sets, seconds, warp=None):
     with Sim(bin_path('sim'), run_dir, proc_env, sets=sets, warp=warp) as sim:
-        fd = open_raw(sim.devices['dvl.device'])
-        try:
-            os.write(fd, b'CS\r')
-            data = read_for(fd, seconds)
-        finally:
-            os.close(fd)
+        data = ping_and_read(sim, seconds)
     return decode_pd0(data)
 
 

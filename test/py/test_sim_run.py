@@ -5,7 +5,7 @@ import subprocess
 import pytest
 from pymodbus.client import ModbusTcpClient
 
-from simrun import SIM_CONF, Sim, open_raw, read_for
+from simrun import SIM_CONF, Sim, open_raw, read_for, write_run_conf
 
 
 def test_devices_file_and_links_name_live_devices_and_go_away_on_exit(bin_path, run_dir, proc_env):
@@ -19,8 +19,7 @@ def test_devices_file_and_links_name_live_devices_and_go_away_on_exit(bin_path, 
             assert d[name + '.device'] == str(link)
             assert os.path.realpath(link).startswith('/dev/pts/')
         # The configuration language reads it: the supervisor includes it after the chosen file.
-        run_conf = run_dir / 'run.conf'
-        run_conf.write_text('include "%s";\ninclude "%s";\n' % (SIM_CONF, run_dir / 'sim-devices.conf'))
+        run_conf = write_run_conf(run_dir)
         dump = subprocess.run([bin_path('config'), str(run_conf), '--dump'], capture_output=True, text=True)
         assert dump.returncode == 0, dump.stderr
         assert 'dvl.device = "%s"' % d['dvl.device'] in dump.stdout

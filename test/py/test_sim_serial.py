@@ -10,7 +10,8 @@ import subprocess
 
 import pytest
 
-from simrun import Sim, Truth, open_raw, read_for
+from sensorkit import crc16_ccitt
+from simrun import Sim, Truth, open_raw, read_for, run_on_sim_devices
 
 LINE = re.compile(rb'^(\d{3}\.\d{3})m\r$')
 
@@ -65,16 +66,6 @@ def test_altimeter_reports_no_echo_and_spikes_as_configured(bin_path, run_dir, p
     assert 0.08 * len(values) < wild < 0.3 * len(values)
 
 
-def crc16_ccitt_false(data):
-    crc = 0xFFFF
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else crc << 1
-            crc &= 0xFFFF
-    return crc
-
-
 def decode_packets(data):
     """docs/protocols/acoustics.md: A5 5A, version, N, sequence, frequency, pairs, CRC over 2..4+N-1."""
     out, i = [], 0
@@ -86,7 +77,7 @@ def decode_packets(data):
         if len(data) - j < 4 + n + 2:
             return out
         body = data[j + 2:j + 4 + n]
-        if crc16_ccitt_false(body) != struct.unpack_from('<H', data, j + 4 + n)[0]:
+        if crc16_ccitt(body) != struct.unpack_from('<H', data, j + 4 + n)[0]:
             i = j + 1
             continue
         seq, freq, pairs = struct.unpack_from('<HHB', data, j + 4)
@@ -144,31 +135,12 @@ def test_the_acoustics_process_finds_the_pinger_from_the_simulated_packets(bin_p
     """auv-acoustics on the simulator's line with the array of config/sim.conf: the PING's
     vehicle-frame direction, turned by the true heading, points at the pinger from the true
     position (no STATE here, so the process has no heading of its own for the world direction)."""
-    import time
-
-    import lcm
     from auv import ping_t
-    from simrun import SIM_CONF
     sets = ['sim.start_position=[2,1,-1.5]', 'sim.start_heading=2.0', 'pool.pinger_period=0.25',
             'sim.pinger_phase=0.1']
-    with Sim(bin_path('sim'), run_dir, proc_env, sets=sets) as sim:
+    with Sim(bin_path('sim'), run_dir, proc_env, sets=sets):
         truth = Truth(lcm_url)
-        run_conf = run_dir / 'run.conf'
-        run_conf.write_text('include "%s";\ninclude "%s";\n' % (SIM_CONF, run_dir / 'sim-devices.conf'))
-        lc = lcm.LCM(lcm_url)
-        pings = []
-        lc.subscribe('PING', lambda c, d: pings.append(ping_t.decode(d)))
-        out = open(run_dir / 'acoustics.out', 'wb')
-        proc = subprocess.Popen([bin_path('acoustics'), '--config', str(run_conf)], env=proc_env, stdout=out,
-                                stderr=subprocess.STDOUT)
-        try:
-            end = time.monotonic() + 2.5
-            while time.monotonic() < end:
-                lc.handle_timeout(50)
-        finally:
-            proc.terminate()
-            proc.wait(5)
-            out.close()
+        pings = run_on_sim_devices(bin_path, 'acoustics', run_dir, proc_env, lcm_url, 'PING', ping_t, 2.5)
         t = truth.latest()
         truth.close()
     valid = [p for p in pings if p.valid]
