@@ -1,14 +1,19 @@
-"""Helpers for the sensor-process tests: a pseudo-terminal the test writes as the
-device, an LCM collector, a process runner, and device-side encoders written here
-from the protocol documents (docs/protocols/pd0.md, acoustics.md), independently of
-the project's lib/ parsers."""
+"""Helpers for the device-process tests: a pseudo-terminal the test writes as the
+device, an LCM collector (and a test file's `bus` fixture of one), process runners
+(Process, started on a pseudo-terminal by start_on_device; LoggedProcess, the DAC's and
+propulsion's), and device-side encoders written here from the protocol documents
+(docs/protocols/pd0.md, acoustics.md), independently of the project's lib/ parsers."""
 import os
 import pathlib
 import select
+import signal
 import struct
 import subprocess
 import threading
 import time
+
+import pytest
+
 from runkit import stop_process
 
 
@@ -121,6 +126,17 @@ class Collector:
             self.lc.unsubscribe(s)
 
 
+def collector_fixture(channels):
+    """A test file's `bus` fixture (bus = collector_fixture({...})): a Collector of channels
+    ({channel: type}) for each test, closed after it."""
+    @pytest.fixture
+    def bus(lcm_url):
+        c = Collector(lcm_url, channels)
+        yield c
+        c.close()
+    return bus
+
+
 class Process:
     """A project process with a configuration text, stopped by SIGTERM."""
 
@@ -147,6 +163,40 @@ class Process:
         code = stop_process(self.proc)
         self.out.close()
         return code
+
+
+def start_on_device(bus, bin_path, name, conf, run_dir, env, lcm_url, device):
+    """A Device called `device` in run_dir and the process `name` reading it, configured by
+    conf(the device's path), returned (device, process) once the process's first HEARTBEAT
+    has come (bus: a Collector of HEARTBEAT): bytes written before it opens the line are lost."""
+    dev = Device(run_dir, device)
+    proc = Process(bin_path(name), conf(dev.path), run_dir, env, lcm_url)
+    bus.wait('HEARTBEAT', lambda h: h.name == name, timeout=5)
+    return dev, proc
+
+
+class LoggedProcess:
+    """A project process on a configuration text the test writes (run_dir/<name>.conf), its
+    stdout and stderr in one file that log() reads. Unlike Process, stop() does not kill: a
+    process still running 5 s after SIGTERM fails the test (subprocess.TimeoutExpired)."""
+
+    def __init__(self, bin_path, name, conf_text, run_dir, env, lcm_url):
+        conf = run_dir / ('%s.conf' % name)
+        conf.write_text(conf_text)
+        self.err = open(run_dir / ('%s.stderr' % name), 'w+')
+        self.proc = subprocess.Popen([bin_path(name), '--config', str(conf), '--lcm-url', lcm_url],
+                                     env=env, stdout=self.err, stderr=self.err)
+
+    def log(self):
+        self.err.flush()
+        self.err.seek(0)
+        return self.err.read()
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            return self.proc.wait(5)
+        return self.proc.returncode
 
 
 def counters(heartbeat):
@@ -214,6 +264,8 @@ def pd0_ensembles_of(path):
 # ------------------------------------------------------------------ acoustics, device side
 
 def crc16_ccitt(data):
+    """CRC-16/CCITT-FALSE (polynomial 0x1021, initial 0xFFFF), the board's packet CRC: the
+    one copy for the tests that write packets and those that check the simulator's."""
     crc = 0xFFFF
     for b in data:
         crc ^= b << 8

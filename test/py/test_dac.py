@@ -2,8 +2,6 @@
 side, the peer stopped and restarted mid-run, zero on stale commands, on SIGTERM and after a
 reconnection, analog inputs on DAC_IN, the dropper."""
 import os
-import signal
-import subprocess
 import time
 
 import pytest
@@ -11,6 +9,7 @@ import pytest
 from auv import dac_in_t, dropper_t, heartbeat_t, thrust_t
 from bus import Bus
 from dacpeer import Peer, SerialLink, free_port, outputs, signed
+from sensorkit import LoggedProcess
 
 CONF = '''
 dac {
@@ -51,19 +50,10 @@ def drop(seq):
     return m
 
 
-class Dac:
+class Dac(LoggedProcess):
     def __init__(self, bin_path, run_dir, env, device, lcm_url):
-        conf = run_dir / 'dac.conf'
-        conf.write_text(CONF % device)
-        self.err = open(run_dir / 'dac.stderr', 'w+')
-        self.proc = subprocess.Popen([bin_path('dac'), '--config', str(conf), '--lcm-url', lcm_url],
-                                     env=env, stdout=self.err, stderr=self.err)
+        super().__init__(bin_path, 'dac', CONF % device, run_dir, env, lcm_url)
         self.run_dir = run_dir
-
-    def log(self):
-        self.err.flush()
-        self.err.seek(0)
-        return self.err.read()
 
     def wait_log(self, text, timeout=2.0):
         """True once text is in the process's output (it logs after it acts)."""
@@ -73,12 +63,6 @@ class Dac:
                 return False
             time.sleep(0.02)
         return True
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            return self.proc.wait(5)
-        return self.proc.returncode
 
 
 @pytest.fixture

@@ -1,14 +1,13 @@
 """auv-propulsion as a process: THRUST from STATE and WAYPOINT, its rates, and the failsafe
 timings measured (stale state, the request's source stopping or going silent, max depth)."""
 import math
-import signal
-import subprocess
 import time
 
 import pytest
 
 from auv import heartbeat_t, log_entry_t, thrust_t, vehicle_state_t, waypoint_t
 from bus import Bus
+from sensorkit import LoggedProcess
 
 CONF = '''
 propulsion {
@@ -71,24 +70,9 @@ def heartbeat(name='tester', st=heartbeat_t.STATE_OK):
     return h
 
 
-class Propulsion:
+class Propulsion(LoggedProcess):
     def __init__(self, bin_path, run_dir, env, lcm_url, extra=''):
-        conf = run_dir / 'propulsion.conf'
-        conf.write_text(CONF % extra)
-        self.err = open(run_dir / 'propulsion.stderr', 'w+')
-        self.proc = subprocess.Popen([bin_path('propulsion'), '--config', str(conf), '--lcm-url', lcm_url],
-                                     env=env, stdout=self.err, stderr=self.err)
-
-    def log(self):
-        self.err.flush()
-        self.err.seek(0)
-        return self.err.read()
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            return self.proc.wait(5)
-        return self.proc.returncode
+        super().__init__(bin_path, 'propulsion', CONF % extra, run_dir, env, lcm_url)
 
 
 @pytest.fixture

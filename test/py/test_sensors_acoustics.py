@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from auv import heartbeat_t, log_entry_t, ping_t, vehicle_state_t
-from sensorkit import Collector, Device, Process, acoustics_packet, counters
+from sensorkit import acoustics_packet, collector_fixture, counters, start_on_device
 
 HYDROPHONES = [[0.15, 0, 0], [-0.1, 0.12, 0], [-0.1, -0.12, 0], [0, 0, -0.15]]
 C = 1482.0
@@ -30,18 +30,12 @@ def pairs_for(bearing, elevation):
     return [(a, b, -float((p[b] - p[a]) @ u) / C) for a in range(4) for b in range(a + 1, 4)]
 
 
-@pytest.fixture
-def bus(lcm_url):
-    c = Collector(lcm_url, {'PING': ping_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
-    yield c
-    c.close()
+bus = collector_fixture({'PING': ping_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
 
 
 def test_direction_vehicle_and_world(bin_path, run_dir, proc_env, lcm_url, bus):
-    dev = Device(run_dir, 'hydro')
-    proc = Process(bin_path('acoustics'), conf(dev.path), run_dir, proc_env, lcm_url)
+    dev, proc = start_on_device(bus, bin_path, 'acoustics', conf, run_dir, proc_env, lcm_url, 'hydro')
     try:
-        bus.wait('HEARTBEAT', lambda h: h.name == 'acoustics', timeout=5)
         # No state yet: the vehicle-frame direction, no world direction.
         dev.write(b'\xa5\x00garbage' + acoustics_packet(1, 30000, pairs_for(0.8, -0.3)))
         first = bus.wait('PING', timeout=3)
@@ -68,10 +62,8 @@ def test_direction_vehicle_and_world(bin_path, run_dir, proc_env, lcm_url, bus):
 
 
 def test_inconsistent_and_corrupt_packets(bin_path, run_dir, proc_env, lcm_url, bus):
-    dev = Device(run_dir, 'hydro')
-    proc = Process(bin_path('acoustics'), conf(dev.path), run_dir, proc_env, lcm_url)
+    dev, proc = start_on_device(bus, bin_path, 'acoustics', conf, run_dir, proc_env, lcm_url, 'hydro')
     try:
-        bus.wait('HEARTBEAT', lambda h: h.name == 'acoustics', timeout=5)
         bad = pairs_for(0.2, -0.5)
         bad[0] = (0, 1, -bad[0][2] + 40e-6)  # no plane wave fits this
         corrupt = bytearray(acoustics_packet(4, 30000, pairs_for(0.2, -0.5)))

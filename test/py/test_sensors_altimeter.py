@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from auv import altitude_t, heartbeat_t, log_entry_t
-from sensorkit import Collector, Device, Process, counters
+from sensorkit import collector_fixture, counters, start_on_device
 
 DATA = Path(__file__).resolve().parents[2] / 'data' / 'altimeter'
 
@@ -14,18 +14,12 @@ def conf(device, window=3):
     return 'altimeter {\ndevice = "%s";\nwindow = %d;\nmax_range = 30;\nmin_range = 0.1;\n}\n' % (device, window)
 
 
-@pytest.fixture
-def bus(lcm_url):
-    c = Collector(lcm_url, {'ALTIMETER': altitude_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
-    yield c
-    c.close()
+bus = collector_fixture({'ALTIMETER': altitude_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
 
 
 def test_pa500_window_no_echo_range_and_nmea(bin_path, run_dir, proc_env, lcm_url, bus):
-    dev = Device(run_dir, 'alt')
-    proc = Process(bin_path('altimeter'), conf(dev.path), run_dir, proc_env, lcm_url)
+    dev, proc = start_on_device(bus, bin_path, 'altimeter', conf, run_dir, proc_env, lcm_url, 'alt')
     try:
-        bus.wait('HEARTBEAT', lambda h: h.name == 'altimeter', timeout=5)
         lines = (b'\xff\x00\x01'           # noise before
                  b'002.000m\r\n002.200m\r\n'
                  b'040.000m\r\n'           # out of range (max 30): reported, not in the window
@@ -57,10 +51,9 @@ def test_pa500_window_no_echo_range_and_nmea(bin_path, run_dir, proc_env, lcm_ur
 
 def test_sounder_capture_through_pty(bin_path, run_dir, proc_env, lcm_url, bus):
     """The real capture, written as a sounder would: every DBT reading published."""
-    dev = Device(run_dir, 'alt')
-    proc = Process(bin_path('altimeter'), conf(dev.path, window=1), run_dir, proc_env, lcm_url)
+    dev, proc = start_on_device(bus, bin_path, 'altimeter', lambda path: conf(path, window=1), run_dir, proc_env,
+                                lcm_url, 'alt')
     try:
-        bus.wait('HEARTBEAT', lambda h: h.name == 'altimeter', timeout=5)
         text = (DATA / 'sounder.log').read_bytes()
         dev.write(text, chunk=512, pause=0.01)
         want = [float(l.split(b',')[3]) for l in text.splitlines() if l.startswith(b'$SDDBT')]

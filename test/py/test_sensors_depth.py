@@ -5,16 +5,12 @@ import time
 import pytest
 
 from auv import altitude_t, dac_in_t, depth_t, log_entry_t
-from sensorkit import Collector, Process
+from sensorkit import Collector, Process, collector_fixture
 
 CONF = 'depth {\na = 0.4;\nb = 0.5/(0.5-a);\nchannel = 13;\nuse_altimeter = "%s";\nbottom = 4.58;\n}\n'
 
 
-@pytest.fixture
-def bus(lcm_url):
-    c = Collector(lcm_url, {'DEPTH': depth_t, 'ERROR': log_entry_t})
-    yield c
-    c.close()
+bus = collector_fixture({'DEPTH': depth_t, 'ERROR': log_entry_t})
 
 
 def dac(volts13, connected=True):

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from auv import depth_t, dvl_t, heartbeat_t, log_entry_t, vehicle_state_t
-from sensorkit import Collector, Device, Process, counters, pd0_ensemble, pd0_ensembles_of
+from sensorkit import Device, Process, collector_fixture, counters, pd0_ensemble, pd0_ensembles_of
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = REPO / 'data' / 'dvl'
@@ -28,11 +28,7 @@ baud = 115200;
 ''' % (device, extra)
 
 
-@pytest.fixture
-def bus(lcm_url):
-    c = Collector(lcm_url, CHANNELS)
-    yield c
-    c.close()
+bus = collector_fixture(CHANNELS)
 
 
 def test_capture_through_pty_with_garbage_and_bad_checksum(bin_path, run_dir, proc_env, lcm_url, bus):
