@@ -1,6 +1,7 @@
 """auv-camera from a folder of rendered frames, a video file and the simulator's
 channel, started and stopped by CAMERA_CMD; its FRAME_ events decoded with the
 Python lcm module and the JPEGs with OpenCV; the V4L2 path's error with no device."""
+import contextlib
 import json
 import os
 import signal
@@ -189,12 +190,23 @@ def frame_with_a_bin(folder, labels):
     return label, open(folder / label['file'], 'rb').read()
 
 
-def test_frames_from_the_simulator(bin_path, run_dir, proc_env, lcm_url, frames):
-    folder, labels = frames
+@contextlib.contextmanager
+def down_camera_on_sim(bin_path, run_dir, proc_env, lcm_url):
+    """The down camera on the simulator's frames (source "sim"), awake, with a Bus of its
+    FRAME_DOWN, HEARTBEAT and ERROR (the bus yielded); after, its clean exit asserted."""
     bus = Bus(lcm_url, {'FRAME_DOWN': frame_event_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
     p = start_camera(bin_path, run_dir, proc_env, lcm_url, 'down', 'source = "sim";\n')
     try:
         awake(bus, 'down')
+        yield bus
+    finally:
+        assert stop_process(p) == 0
+        bus.close()
+
+
+def test_frames_from_the_simulator(bin_path, run_dir, proc_env, lcm_url, frames):
+    folder, labels = frames
+    with down_camera_on_sim(bin_path, run_dir, proc_env, lcm_url) as bus:
         with_bins, data = frame_with_a_bin(folder, labels)
 
         def sim_frame(seq, payload):
@@ -219,9 +231,6 @@ def test_frames_from_the_simulator(bin_path, run_dir, proc_env, lcm_url, frames)
         sim_frame(3, data)
         time.sleep(0.3)
         assert bus.count('FRAME_DOWN') == 1
-    finally:
-        assert stop_process(p) == 0
-        bus.close()
 
 
 def test_missing_v4l2_device_is_named_and_retried(bin_path, run_dir, proc_env, lcm_url):
@@ -282,10 +291,7 @@ def test_bad_frames_from_the_simulator_are_named_and_skipped(bin_path, run_dir, 
     says, a zero-sized one: each an ERROR naming the camera and the frame, and the
     next good frame is still detected (the process goes on)."""
     folder, labels = frames
-    bus = Bus(lcm_url, {'FRAME_DOWN': frame_event_t, 'HEARTBEAT': heartbeat_t, 'ERROR': log_entry_t})
-    p = start_camera(bin_path, run_dir, proc_env, lcm_url, 'down', 'source = "sim";\n')
-    try:
-        awake(bus, 'down')
+    with down_camera_on_sim(bin_path, run_dir, proc_env, lcm_url) as bus:
         with_bins, data = frame_with_a_bin(folder, labels)
 
         def sim_frame(seq, payload, width=640, height=480):
@@ -315,9 +321,6 @@ def test_bad_frames_from_the_simulator_are_named_and_skipped(bin_path, run_dir, 
         assert got, 'no frame event for the good frame after the bad ones'
         centre = next(b for b in with_bins['bins'] if b['full'])['center_px']
         assert any(np.hypot(*(np.array(d.center_px) - centre)) < 3 for d in got[1].detections)
-    finally:
-        assert stop_process(p) == 0
-        bus.close()
 
 
 def test_bad_files_in_a_folder_are_named_and_skipped(bin_path, run_dir, proc_env, lcm_url, frames, tmp_path):
