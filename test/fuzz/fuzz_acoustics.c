@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../unit/framer_feed.h"
 #include "acoustics/acoustics.h"
 #include "framing/framing.h"
 
@@ -60,6 +61,25 @@ static void array_from(const uint8_t *data, size_t size, acoustics_array *a)
     a->pinger_below = size > 1 && (data[1] & 1);
 }
 
+typedef struct {
+    const acoustics_array *vehicle, *from_input;
+} arrays;
+
+/* A framed packet that decodes encodes back to the same bytes, and solves on both arrays. */
+static void check_packet(void *ctx, const uint8_t *rec, size_t len)
+{
+    const arrays *a = ctx;
+    acoustics_packet p;
+    if (acoustics_decode(rec, len, &p) != ACOUSTICS_DECODE_OK)
+        return;
+    uint8_t again[ACOUSTICS_MAX_PACKET];
+    size_t m = acoustics_encode(&p, again, sizeof again);
+    if (m != len || memcmp(again, rec, len) != 0)
+        abort();
+    check_solution(a->vehicle, &p);
+    check_solution(a->from_input, &p);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static const acoustics_array vehicle = {
@@ -79,25 +99,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         check_solution(&from_input, &p);
     }
     static auv_framer fr;
-    auv_framer_init(&fr, acoustics_frame_find);
-    size_t at = 0, chunk = size ? (size_t)data[0] % 23 + 1 : 1;
-    while (at < size) {
-        size_t n = size - at < chunk ? size - at : chunk;
-        at += auv_framer_write(&fr, data + at, n);
-        const uint8_t *rec;
-        size_t len;
-        int st;
-        while ((st = auv_framer_next(&fr, &rec, &len)) != AUV_FRAMING_NEED_MORE) {
-            if (st != AUV_FRAMING_OK || acoustics_decode(rec, len, &p) != ACOUSTICS_DECODE_OK)
-                continue;
-            /* A decoded packet encodes back to the same bytes. */
-            uint8_t again[ACOUSTICS_MAX_PACKET];
-            size_t m = acoustics_encode(&p, again, sizeof again);
-            if (m != len || memcmp(again, rec, len) != 0)
-                abort();
-            check_solution(&vehicle, &p);
-            check_solution(&from_input, &p);
-        }
-    }
+    size_t chunk = size ? (size_t)data[0] % 23 + 1 : 1;
+    arrays both = {&vehicle, &from_input};
+    (void)framer_feed(&fr, acoustics_frame_find, data, size, chunk, check_packet, &both);
     return 0;
 }

@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../unit/framer_feed.h"
 #include "framing/framing.h"
 #include "pd0/pd0.h"
 
@@ -23,6 +24,13 @@ static void check(const uint8_t *buf, size_t len)
     }
 }
 
+static void decode_record(void *ctx, const uint8_t *rec, size_t len)
+{
+    (void)ctx;
+    pd0_ensemble e;
+    (void)pd0_decode(rec, len, &e);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     check(data, size);
@@ -31,17 +39,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     (void)pd0_decode(data, size, &e);
     /* In uneven chunks through the framer, as a device delivers them. */
     static auv_framer fr;
-    auv_framer_init(&fr, pd0_frame_find);
-    size_t at = 0, chunk = size ? (size_t)data[0] % 61 + 1 : 1;
-    while (at < size) {
-        size_t n = size - at < chunk ? size - at : chunk;
-        at += auv_framer_write(&fr, data + at, n);
-        const uint8_t *rec;
-        size_t len;
-        int r;
-        while ((r = auv_framer_next(&fr, &rec, &len)) != AUV_FRAMING_NEED_MORE)
-            if (r == AUV_FRAMING_OK)
-                (void)pd0_decode(rec, len, &e);
-    }
+    size_t chunk = size ? (size_t)data[0] % 61 + 1 : 1;
+    (void)framer_feed(&fr, pd0_frame_find, data, size, chunk, decode_record, NULL);
     return 0;
 }

@@ -9,6 +9,7 @@
 #include <cmocka.h>
 
 #include "acoustics/acoustics.h"
+#include "framer_feed.h"
 #include "framing/framing.h"
 
 #ifndef M_PI
@@ -219,6 +220,19 @@ static void test_encode_decode_roundtrip(void **state)
     assert_int_equal(acoustics_encode(&p, buf, sizeof buf), 0);
 }
 
+typedef struct {
+    int seqs[8], got;
+} sequences;
+
+/* The sequence numbers of the packets that decode, the first 8. */
+static void collect_sequence(void *ctx, const uint8_t *rec, size_t rec_len)
+{
+    sequences *s = ctx;
+    acoustics_packet q;
+    if (acoustics_decode(rec, rec_len, &q) == ACOUSTICS_DECODE_OK && s->got < 8)
+        s->seqs[s->got++] = q.sequence;
+}
+
 static void test_stream_garbage_and_bad_crc(void **state)
 {
     (void)state;
@@ -241,26 +255,13 @@ static void test_stream_garbage_and_bad_crc(void **state)
     size_t chunks[] = {1, 5, 64, 4096};
     for (size_t c = 0; c < 4; c++) {
         static auv_framer fr;
-        auv_framer_init(&fr, acoustics_frame_find);
-        int seqs[8], got = 0;
-        for (size_t at = 0; at < len;) {
-            size_t n = len - at < chunks[c] ? len - at : chunks[c];
-            auv_framer_write(&fr, stream + at, n);
-            at += n;
-            const uint8_t *rec;
-            size_t rl;
-            int r;
-            while ((r = auv_framer_next(&fr, &rec, &rl)) != AUV_FRAMING_NEED_MORE) {
-                acoustics_packet q;
-                if (r == AUV_FRAMING_OK && acoustics_decode(rec, rl, &q) == ACOUSTICS_DECODE_OK && got < 8)
-                    seqs[got++] = q.sequence;
-            }
-        }
-        assert_int_equal(got, 4);
-        assert_int_equal(seqs[0], 100);
-        assert_int_equal(seqs[1], 101);
-        assert_int_equal(seqs[2], 103);
-        assert_int_equal(seqs[3], 104);
+        sequences s = {{0}, 0};
+        (void)framer_feed(&fr, acoustics_frame_find, stream, len, chunks[c], collect_sequence, &s);
+        assert_int_equal(s.got, 4);
+        assert_int_equal(s.seqs[0], 100);
+        assert_int_equal(s.seqs[1], 101);
+        assert_int_equal(s.seqs[2], 103);
+        assert_int_equal(s.seqs[3], 104);
         assert_int_equal(fr.bad_checksums, 1);
     }
 }

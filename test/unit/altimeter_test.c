@@ -9,6 +9,7 @@
 #include <cmocka.h>
 
 #include "altimeter/altimeter.h"
+#include "framer_feed.h"
 #include "framing/framing.h"
 
 /* Collected results of a stream. */
@@ -18,35 +19,29 @@ typedef struct {
     int readings, no_echo, ignored, invalid;
 } results;
 
+static void collect(void *ctx, const uint8_t *rec, size_t rec_len)
+{
+    results *res = ctx;
+    altimeter_reading a;
+    int d = altimeter_decode(rec, rec_len, &a);
+    if (d == ALTIMETER_READING && res->readings < 32) {
+        res->metres[res->readings] = a.metres;
+        res->formats[res->readings] = a.format;
+        res->readings++;
+    } else if (d == ALTIMETER_NO_ECHO) {
+        res->no_echo++;
+    } else if (d == ALTIMETER_IGNORED) {
+        res->ignored++;
+    } else if (d == ALTIMETER_INVALID) {
+        res->invalid++;
+    }
+}
+
 static void feed(const char *data, size_t len, size_t chunk, results *res, auv_framer *fr)
 {
     memset(res, 0, sizeof *res);
-    auv_framer_init(fr, altimeter_frame_find);
-    for (size_t at = 0; at < len;) {
-        size_t n = len - at < chunk ? len - at : chunk;
-        assert_int_equal(auv_framer_write(fr, (const uint8_t *)data + at, n), n);
-        at += n;
-        const uint8_t *rec;
-        size_t rec_len;
-        int r;
-        while ((r = auv_framer_next(fr, &rec, &rec_len)) != AUV_FRAMING_NEED_MORE) {
-            if (r != AUV_FRAMING_OK)
-                continue;
-            altimeter_reading a;
-            int d = altimeter_decode(rec, rec_len, &a);
-            if (d == ALTIMETER_READING && res->readings < 32) {
-                res->metres[res->readings] = a.metres;
-                res->formats[res->readings] = a.format;
-                res->readings++;
-            } else if (d == ALTIMETER_NO_ECHO) {
-                res->no_echo++;
-            } else if (d == ALTIMETER_IGNORED) {
-                res->ignored++;
-            } else if (d == ALTIMETER_INVALID) {
-                res->invalid++;
-            }
-        }
-    }
+    /* Every write takes the whole chunk. */
+    assert_int_equal(framer_feed(fr, altimeter_frame_find, (const uint8_t *)data, len, chunk, collect, res), 0);
 }
 
 static int decode_str(const char *s, altimeter_reading *a)

@@ -9,6 +9,7 @@
 
 #include <cmocka.h>
 
+#include "framer_feed.h"
 #include "framing/framing.h"
 #include "pd0/pd0.h"
 
@@ -143,30 +144,30 @@ static void test_decode_all_fields(void **state)
     assert_true(pd0_bottom_lock(&e));
 }
 
+typedef struct {
+    unsigned *numbers;
+    int max, got;
+} numbered;
+
+/* Every record the framer hands out decodes; its number is kept. */
+static void collect(void *ctx, const uint8_t *rec, size_t rec_len)
+{
+    numbered *n = ctx;
+    pd0_ensemble e;
+    assert_int_equal(pd0_decode(rec, rec_len, &e), PD0_DECODE_OK);
+    if (n->got < n->max)
+        n->numbers[n->got] = e.ensemble;
+    n->got++;
+}
+
 /* Runs a byte stream through a framer, in chunks of `chunk` bytes, and collects the ensembles' numbers. */
 static int feed(const uint8_t *data, size_t len, size_t chunk, unsigned *numbers, int max,
                 auv_framer *fr)
 {
-    int got = 0;
-    auv_framer_init(fr, pd0_frame_find);
-    for (size_t at = 0; at < len;) {
-        size_t n = len - at < chunk ? len - at : chunk;
-        assert_int_equal(auv_framer_write(fr, data + at, n), n);
-        at += n;
-        const uint8_t *rec;
-        size_t rec_len;
-        int r;
-        while ((r = auv_framer_next(fr, &rec, &rec_len)) != AUV_FRAMING_NEED_MORE) {
-            if (r != AUV_FRAMING_OK)
-                continue;
-            pd0_ensemble e;
-            assert_int_equal(pd0_decode(rec, rec_len, &e), PD0_DECODE_OK);
-            if (got < max)
-                numbers[got] = e.ensemble;
-            got++;
-        }
-    }
-    return got;
+    numbered n = {numbers, max, 0};
+    /* Every write takes the whole chunk. */
+    assert_int_equal(framer_feed(fr, pd0_frame_find, data, len, chunk, collect, &n), 0);
+    return n.got;
 }
 
 static size_t garbage(uint8_t *p, size_t n, unsigned seed)
