@@ -242,9 +242,9 @@ def pd0_ensemble(number, heading_deg, pitch_deg=0.0, roll_deg=0.0, bt_mm_s=None,
     return bytes(body) + struct.pack('<H', sum(body) & 0xFFFF)
 
 
-def pd0_ensembles_of(path):
-    """The ensembles of a capture, as bytes, by their checksum."""
-    data = pathlib.Path(path).read_bytes()
+def pd0_ensembles(data):
+    """The ensembles in a byte stream, as bytes (7F 7F, the u16 count, the u16 byte-sum
+    checksum after it), by their checksum: bytes that are none are skipped."""
     out, i = [], 0
     while i + 4 <= len(data):
         j = data.find(b'\x7f\x7f', i)
@@ -259,6 +259,11 @@ def pd0_ensembles_of(path):
         out.append(data[j:j + n + 2])
         i = j + n + 2
     return out
+
+
+def pd0_ensembles_of(path):
+    """The ensembles of a capture file (pd0_ensembles)."""
+    return pd0_ensembles(pathlib.Path(path).read_bytes())
 
 
 # ------------------------------------------------------------------ acoustics, device side

@@ -11,26 +11,19 @@ import subprocess
 
 import pytest
 
+from sensorkit import pd0_ensembles
 from simrun import Sim, Truth, open_raw, read_for, run_on_sim_devices
 
 
 def decode_pd0(data):
-    """Ensembles in a byte stream: header 7F 7F, u16 count, data-type offsets, u16 byte-sum checksum."""
-    out, i = [], 0
-    while True:
-        j = data.find(b'\x7f\x7f', i)
-        if j < 0 or len(data) - j < 6:
-            return out
-        n = struct.unpack_from('<H', data, j + 2)[0]
-        if len(data) - j < n + 2:
-            return out
-        if sum(data[j:j + n]) & 0xffff != struct.unpack_from('<H', data, j + n)[0]:
-            i = j + 1
-            continue
-        e = {'n_types': data[j + 5]}
-        offsets = struct.unpack_from('<%dH' % e['n_types'], data, j + 6)
+    """The ensembles in a byte stream (sensorkit.pd0_ensembles), each decoded into the fields
+    the tests check."""
+    out = []
+    for ens in pd0_ensembles(data):
+        e = {'n_types': ens[5]}
+        offsets = struct.unpack_from('<%dH' % e['n_types'], ens, 6)
         for off in offsets:
-            b = data[j + off:j + n]
+            b = ens[off:len(ens) - 2]
             kind = struct.unpack_from('<H', b)[0]
             if kind == 0x0000:
                 e['beams'] = b[8]
@@ -50,7 +43,7 @@ def decode_pd0(data):
                 lsb = struct.unpack_from('<4H', b, 16)
                 e['bt_range'] = [(lsb[k] | (b[77 + k] << 16)) / 100.0 for k in range(4)]
         out.append(e)
-        i = j + n + 2
+    return out
 
 
 MOUNT = ['dvl.zero_heading=-3*PI/4', 'dvl.angle_to_forward=3*PI/4', 'dvl.offset_from_center=[0,0.25,0]']
