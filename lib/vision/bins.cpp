@@ -783,8 +783,10 @@ void search(Pass &pass, const auv_bin_params &p, double interior_bound, std::vec
 
 }  // namespace
 
-std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, std::vector<RegionTrace> *trace)
+std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, std::vector<RegionTrace> *trace,
+                               cv::Mat *barriers)
 {
+    if (barriers) barriers->release();
     std::vector<auv_bin> found;
     if (image.empty()) return found;
     const double s = p.scale > 0 ? p.scale : 1.0;
@@ -802,6 +804,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
     const double interior_bound = p.haze_dark_ratio != p.max_dark_ratio ? dark_bound(p, veil) : p.max_dark_ratio;
     fine.s = s;
     prepare(fine, grey, p, interior_bound);
+    if (barriers) (fine.ridges ? fine.blocked : fine.edge).copyTo(*barriers);
 
     // Step 8 and 9 for a candidate of either pass, q in the working pixels;
     // need_colour as bin_model_score's.

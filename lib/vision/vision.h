@@ -227,9 +227,13 @@ struct RegionTrace {
 
 /* The project's detector (docs/vision.md). With trace, each region of an
  * interior's size is added to it with its fate (for the benchmark's account of
- * where bins are lost; the detections are the same either way). */
+ * where bins are lost; the detections are the same either way). With barriers,
+ * the working pass's barriers between regions are copied into it: 255 where a
+ * pixel is an edge (step 2) or a bright ridge (step 3), 0 elsewhere, at the
+ * working scale (p.scale of the image): where a ring has the gap an interior
+ * leaked through (auv-vision bins --picture). */
 std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p,
-                               std::vector<RegionTrace> *trace = nullptr);
+                               std::vector<RegionTrace> *trace = nullptr, cv::Mat *barriers = nullptr);
 /* The baseline it is measured against: Canny, findContours, approxPolyDP and an
  * angle check, then the same bin model checks as find_bins. */
 std::vector<auv_bin> find_bins_baseline(const cv::Mat &image, const auv_bin_params &p);

@@ -77,6 +77,52 @@ def test_trace_adds_each_regions_fate(bin_path, frames):
     assert r.returncode == 64 and r.stdout == '' and '--trace' in r.stderr
 
 
+def test_picture_shows_the_barriers_the_regions_and_the_bins(bin_path, frames, tmp_path):
+    """--picture DIR: DIR/NAME.png, the frame with each bin found outlined in green, each
+    traced region's centre marked (green where found), and the barriers between regions in
+    red: the interior's ring among them, between a bin's centre and its outline."""
+    import cv2
+    d, labels = frames
+    pics = tmp_path / 'pics'
+    pics.mkdir()
+    files = [d / l['file'] for l in labels]
+    r = run(bin_path, '--picture', pics, *files)
+    assert r.returncode == 0, r.stderr
+    checked = 0
+    for line, f in zip(map(json.loads, r.stdout.splitlines()), files):
+        assert 'regions' in line  # --picture traces
+        frame = cv2.imread(str(f))
+        pic = cv2.imread(str(pics / (f.stem + '.png')))
+        assert pic is not None and pic.shape == frame.shape, f
+        red = np.all(pic == (0, 0, 255), axis=2) & ~np.all(frame == (0, 0, 255), axis=2)
+        green = np.all(pic == (0, 255, 0), axis=2)
+        assert red.mean() > 0.01, '%s: no barriers drawn' % f
+        for b in line['bins']:
+            corners, centre = np.array(b['corners_px']), np.array(b['center_px'])
+            for k in range(4):
+                mid = (corners[k] + corners[(k + 1) % 4]) / 2
+                x, y = np.round(mid).astype(int)
+                if not (2 <= x < pic.shape[1] - 2 and 2 <= y < pic.shape[0] - 2):
+                    continue
+                assert green[y - 2:y + 3, x - 2:x + 3].any(), '%s: side %d of %s not outlined' % (f, k, centre)
+                # The interior's edge, a barrier, lies between the centre and the outline.
+                ray = [np.round(centre + t * (mid - centre)).astype(int) for t in np.linspace(0.3, 0.97, 60)]
+                assert any(red[py - 1:py + 2, px - 1:px + 2].any() for px, py in ray), \
+                    '%s: no barrier between the centre %s and side %d' % (f, centre, k)
+                checked += 1
+        for g in line['regions']:
+            if g['fate'] == 'found':
+                x, y = np.round(g['center_px']).astype(int)
+                assert green[y, x], '%s: found region at %s not marked' % (f, g['center_px'])
+    assert checked >= 8
+    # A picture that cannot be written is named, and the detections still printed.
+    r = run(bin_path, '--picture', tmp_path / 'no' / 'such', files[0])
+    assert r.returncode == 1 and str(files[0]) in r.stderr and 'picture' in r.stderr
+    assert json.loads(r.stdout)['file'] == str(files[0])
+    r = run(bin_path, '--picture', pics, '--baseline', files[0])
+    assert r.returncode == 64 and r.stdout == '' and '--picture' in r.stderr
+
+
 def test_bad_input_is_named_and_skipped(bin_path, frames, tmp_path):
     d, labels = frames
     junk = tmp_path / 'junk.jpg'

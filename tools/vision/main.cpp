@@ -1,6 +1,6 @@
 // auv-vision: runs the bin detector over image files, one JSON line each,
 // or prints its parameters.
-//   auv-vision bins [--baseline] [--trace] [--set NAME=VALUE]... IMAGE...
+//   auv-vision bins [--baseline] [--trace] [--picture DIR] [--set NAME=VALUE]... IMAGE...
 //   auv-vision params [--set NAME=VALUE]...
 #include <cstdio>
 #include <cstdlib>
@@ -11,6 +11,7 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "clock/clock.h"
 #include "vision/vision.h"
@@ -18,7 +19,7 @@
 namespace {
 
 const char usage[] =
-    "usage: auv-vision bins [--baseline] [--trace] [--set NAME=VALUE]... IMAGE...\n"
+    "usage: auv-vision bins [--baseline] [--trace] [--picture DIR] [--set NAME=VALUE]... IMAGE...\n"
     "  Prints one JSON object a line per image:\n"
     "  {\"file\": NAME, \"bins\": [{\"center_px\": [x, y], \"corners_px\": [[x, y] x4],\n"
     "   \"angle_deg\": A, \"score\": S}, ...], \"ms\": T, \"cpu_ms\": C}\n"
@@ -27,6 +28,11 @@ const char usage[] =
     "  --trace       (ours) adds \"regions\": [{\"center_px\": [x, y], \"pixels\": N,\n"
     "                \"fate\": F}, ...]: each region of an interior's size and the step\n"
     "                that dropped it (\"bin model\", \"too large\", ...) or \"found\"\n"
+    "  --picture DIR (ours; implies --trace) also writes DIR/NAME.png, the image with\n"
+    "                the barriers between regions in red (edges and bright ridges: a\n"
+    "                gap in a ring is where an interior leaked), each traced region's\n"
+    "                centre and fate (green: found, yellow: bin model, orange: other)\n"
+    "                and each bin found outlined in green\n"
     "  --set N=V     a detector parameter (docs/vision.md), e.g. --set scale=1\n"
     "usage: auv-vision params [--set NAME=VALUE]...\n"
     "  Prints the detector's parameters, as --set leaves them, as one JSON object\n"
@@ -131,6 +137,47 @@ void print_result(const char *file, const std::vector<auv_bin> &bins, double ms,
     puts(line.c_str());
 }
 
+// --picture: the image, the working pass's barriers over it in red (scaled back
+// to the image's size), each traced region's centre with its fate, each bin
+// found outlined. What a look at a missed bin starts from (docs/vision.md).
+cv::Mat picture(const cv::Mat &image, const cv::Mat &barriers, const std::vector<auv_bin> &bins,
+                const std::vector<auv::vision::RegionTrace> &trace)
+{
+    cv::Mat out = image.clone();
+    if (!barriers.empty()) {
+        cv::Mat big;
+        cv::resize(barriers, big, image.size(), 0, 0, cv::INTER_NEAREST);
+        out.setTo(cv::Scalar(0, 0, 255), big);  // BGR
+    }
+    const cv::Scalar green(0, 255, 0), yellow(0, 255, 255), orange(0, 140, 255);
+    for (const auv_bin &b : bins) {
+        std::vector<cv::Point> poly;
+        for (const auto &c : b.corners_px) poly.emplace_back(int(std::lround(c[0])), int(std::lround(c[1])));
+        cv::polylines(out, poly, true, green, 2, cv::LINE_8);
+    }
+    for (const auv::vision::RegionTrace &r : trace) {
+        const cv::Scalar colour = r.fate == auv::vision::RegionFate::FOUND       ? green
+                                  : r.fate == auv::vision::RegionFate::BIN_MODEL ? yellow
+                                                                                 : orange;
+        const cv::Point at(int(std::lround(r.center_px[0])), int(std::lround(r.center_px[1])));
+        cv::circle(out, at, 4, colour, cv::FILLED);
+        cv::putText(out, auv::vision::region_fate_name(r.fate), at + cv::Point(6, 4), cv::FONT_HERSHEY_SIMPLEX,
+                    0.4, colour, 1, cv::LINE_AA);
+    }
+    return out;
+}
+
+// DIR/NAME.png for the image file (its name without folder or extension).
+std::string picture_path(const char *dir, const char *file)
+{
+    std::string name = file;
+    const size_t slash = name.find_last_of('/');
+    if (slash != std::string::npos) name.erase(0, slash + 1);
+    const size_t dot = name.find_last_of('.');
+    if (dot != std::string::npos && dot > 0) name.erase(dot);
+    return std::string(dir) + "/" + name + ".png";
+}
+
 }  // namespace
 
 int main(int argc, char **argv)
@@ -144,11 +191,15 @@ int main(int argc, char **argv)
     auv_bin_params params;
     auv_bin_params_default(&params);
     bool baseline = false, traced = false;
+    const char *picture_dir = nullptr;
     std::vector<const char *> files;
     for (int i = 2; i < argc; i++) {
         if (strcmp(argv[i], "--baseline") == 0) {
             baseline = true;
         } else if (strcmp(argv[i], "--trace") == 0) {
+            traced = true;
+        } else if (strcmp(argv[i], "--picture") == 0 && i + 1 < argc) {
+            picture_dir = argv[++i];
             traced = true;
         } else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) {
             if (!set_param(params, argv[++i])) return 64;
@@ -162,7 +213,7 @@ int main(int argc, char **argv)
         }
     }
     if (baseline && traced) {
-        fprintf(stderr, "auv-vision: --trace is for our detector, not --baseline\n%s", usage);
+        fprintf(stderr, "auv-vision: --trace and --picture are for our detector, not --baseline\n%s", usage);
         return 64;
     }
     // One core, as the camera process runs it.
@@ -186,9 +237,11 @@ int main(int argc, char **argv)
         double cpu0 = thread_cpu_ms();
         std::vector<auv_bin> bins;
         std::vector<auv::vision::RegionTrace> trace;
+        cv::Mat barriers;
         try {
             bins = baseline ? auv::vision::find_bins_baseline(image, params)
-                            : auv::vision::find_bins(image, params, traced ? &trace : nullptr);
+                            : auv::vision::find_bins(image, params, traced ? &trace : nullptr,
+                                                     picture_dir ? &barriers : nullptr);
         } catch (const cv::Exception &e) {
             fprintf(stderr, "auv-vision: %s: detection failed: %s\n", file, e.err.c_str());
             printf("{\"file\": %s, \"bins\": [], \"error\": \"detection failed\"}\n",
@@ -198,6 +251,19 @@ int main(int argc, char **argv)
         }
         double ms = double(auv_clock_mono_us() - t0) / 1000.0;
         print_result(file, bins, ms, thread_cpu_ms() - cpu0, traced ? &trace : nullptr);
+        if (picture_dir) {
+            const std::string out = picture_path(picture_dir, file);
+            bool written = false;
+            try {
+                written = cv::imwrite(out, picture(image, barriers, bins, trace));
+            } catch (const cv::Exception &) {
+                written = false;
+            }
+            if (!written) {
+                fprintf(stderr, "auv-vision: %s: cannot write its picture %s\n", file, out.c_str());
+                failed++;
+            }
+        }
     }
     fflush(stdout);
     return failed ? 1 : 0;
