@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -170,12 +171,7 @@ cv::Mat picture(const cv::Mat &image, const cv::Mat &barriers, const std::vector
 // DIR/NAME.png for the image file (its name without folder or extension).
 std::string picture_path(const char *dir, const char *file)
 {
-    std::string name = file;
-    const size_t slash = name.find_last_of('/');
-    if (slash != std::string::npos) name.erase(0, slash + 1);
-    const size_t dot = name.find_last_of('.');
-    if (dot != std::string::npos && dot > 0) name.erase(dot);
-    return std::string(dir) + "/" + name + ".png";
+    return (std::filesystem::path(dir) / std::filesystem::path(file).stem()).string() + ".png";
 }
 
 }  // namespace
