@@ -292,6 +292,24 @@ cv::Mat work_image(const cv::Mat &image, double scale)
     return out;
 }
 
+double veil_share(const cv::Mat &grey)
+{
+    static thread_local cv::Mat hist;
+    const int channel = 0, bins = 256;
+    const float range[] = {0, 256};
+    const float *ranges[] = {range};
+    cv::calcHist(&grey, 1, &channel, cv::Mat(), hist, 1, &bins, ranges);
+    const double n = double(grey.total());
+    double seen = 0;
+    int darkest = -1;
+    for (int v = 0; v < bins; v++) {
+        seen += double(hist.at<float>(v));
+        if (darkest < 0 && seen >= 0.005 * n) darkest = v;
+        if (seen >= 0.5 * n) return v > 0 ? double(darkest) / v : 1.0;
+    }
+    return 1.0;
+}
+
 bool quad_angles(const Quad &q, double angles[4])
 {
     double sign = 0;
@@ -391,7 +409,8 @@ const cv::Mat *ColourPlanes::planes()
 }
 
 double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, ColourPlanes *colour, const Quad &q,
-                       const auv_bin_params &p, double geometry_score, double need_colour, BorderShown *shown)
+                       const auv_bin_params &p, double geometry_score, double veil, double need_colour,
+                       BorderShown *shown)
 {
     if (shown) *shown = BorderShown::STEP;
     double angles[4];
@@ -465,21 +484,26 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, ColourPlanes *
         // above it). Sides that leave the image are left out; the median step
         // of the sides seen (the lower middle of an even count) must reach
         // min_border_step, or else the border show by its symmetry
-        // (border_symmetry, [14], 3).
-        double steps[4], profile[512];
+        // (border_symmetry, [14], 3). Where the brightest point lies, in bands
+        // from the interior's edge, is kept for max_peak_bands.
+        double steps[4], peak_at[4], profile[512];
         int seen = 0, nt = 0;
         const double reach = 1.5 * band + 1.5, start = 2 * band + 1.5, stop = start + reach;
         for (int i = 0; i < 4; i++) {
             if (!side_profile(grey, q, i, area2, 0, stop, profile, &nt)) continue;
-            double peak = -1, floor_levels[512];
+            double peak = -1, peak_t = 0, floor_levels[512];
             int m = 0;
             for (int j = 0; j < nt; j++) {
                 double t = 0.5 * j, v = profile[j];
-                if (t <= reach) peak = std::max(peak, v);
+                if (t <= reach && v > peak) {
+                    peak = v;
+                    peak_t = t;
+                }
                 if (t >= start) floor_levels[m++] = v;
             }
             if (m > 0) {
                 std::nth_element(floor_levels, floor_levels + m / 2, floor_levels + m);
+                peak_at[seen] = peak_t / band;
                 steps[seen++] = peak - floor_levels[m / 2];
             }
         }
@@ -495,6 +519,13 @@ double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, ColourPlanes *
                 return 0;
             }
         }
+        // [14], 6: in clear water a border's light lies in its band. A white
+        // band is brightest within a band of the interior's edge (blur moves
+        // its peak outward only in haze); beside a borderless patch the floor
+        // goes on rising past that (the edge's blurred ramp, CLAHE's halo), so
+        // its "step" peaks at the window's far end. The sides' lower median.
+        if (p.max_peak_bands > 0 && veil < p.haze_low && seen >= 2 && lower_median(peak_at, seen) > p.max_peak_bands)
+            return 0;
     } else if (p.border_profiles > 0) {
         // The border's verification: across each side at six places, the
         // profile's brightest point within the band (wherever blur and the

@@ -42,6 +42,13 @@ inline cv::Point2d to_input(cv::Point2d work, double scale)
 // calling thread's, valid until its next call: copy it to keep it longer.
 cv::Mat work_image(const cv::Mat &image, double scale);
 
+// [14] The frame's veil share, on the grey before normalisation: its darkest
+// 0.5% over its median. Back-scatter lays a veil over every pixel; the
+// darkest things in view (a bin's interior, grout, shadows) then read little
+// more than the veil, the median the veil and the floor. About 0.3-0.5 in
+// clear water, 0.65-0.85 in turbid (docs/vision.md, step 4).
+double veil_share(const cv::Mat &grey);
+
 // Interior angles of a quadrilateral, degrees; false when it is not convex.
 bool quad_angles(const Quad &q, double angles[4]);
 
@@ -76,9 +83,11 @@ enum class BorderShown { STEP, SYMMETRY, COLOUR };
 // (min_border_symmetry); colour, when not null, the frame's colour, in which it
 // is looked for last (min_colour_excess). need_colour > 0: the border must show
 // in colour at least that much as well, however else it showed (the coarse
-// search's candidates). *shown, when given, tells how the border showed.
+// search's candidates). *shown, when given, tells how the border showed. veil
+// is the frame's veil share (veil_share): under haze_low the water is clear
+// enough that a border's light lies within its band (max_peak_bands).
 double bin_model_score(const cv::Mat &grey, const cv::Mat *plain, ColourPlanes *colour, const Quad &q,
-                       const auv_bin_params &p, double geometry_score, double need_colour = 0,
+                       const auv_bin_params &p, double geometry_score, double veil, double need_colour = 0,
                        BorderShown *shown = nullptr);
 
 // The bin (border included) in the input image's pixels from its interior q in

@@ -87,29 +87,6 @@ int skip_while(const uint8_t *mask, int x, int w, uint8_t value)
     return x;
 }
 
-// [14] The frame's veil share, on the grey before normalisation: its darkest
-// 0.5% over its median. Back-scatter lays a veil over every pixel; the
-// darkest things in view (a bin's interior, grout, shadows) then read little
-// more than the veil, the median the veil and the floor. About 0.3-0.5 in
-// clear water, 0.65-0.85 in turbid (docs/vision.md, step 4).
-double veil_share(const cv::Mat &grey)
-{
-    static thread_local cv::Mat hist;
-    const int channel = 0, bins = 256;
-    const float range[] = {0, 256};
-    const float *ranges[] = {range};
-    cv::calcHist(&grey, 1, &channel, cv::Mat(), hist, 1, &bins, ranges);
-    const double n = double(grey.total());
-    double seen = 0;
-    int darkest = -1;
-    for (int v = 0; v < bins; v++) {
-        seen += double(hist.at<float>(v));
-        if (darkest < 0 && seen >= 0.005 * n) darkest = v;
-        if (seen >= 0.5 * n) return v > 0 ? double(darkest) / v : 1.0;
-    }
-    return 1.0;
-}
-
 // [14] The brightest an interior may be, as a share of the image's mean:
 // max_dark_ratio, rising to haze_dark_ratio as the veil share goes from
 // haze_low to haze_low + 0.2 (the veil lifts a black interior towards the
@@ -799,8 +776,10 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
     if (w < 16 || h < 16) return found;  // no bin fits
     colour.reset(image, grey.size(), p.half_level * s);
     const bool run_coarse = p.coarse_veil <= 1 && colour.has_colour() && w >= 32 && h >= 32;
-    // (The veil's histogram only where the bound can rise with it, or the coarse search may run.)
-    const double veil = p.haze_dark_ratio != p.max_dark_ratio || run_coarse ? veil_share(grey) : 0;
+    // (The veil's histogram only where the bound can rise with it, the coarse
+    // search may run or the bin model asks it; 1, haze, where none does.)
+    const double veil =
+        p.haze_dark_ratio != p.max_dark_ratio || run_coarse || p.max_peak_bands > 0 ? veil_share(grey) : 1.0;
     const double interior_bound = p.haze_dark_ratio != p.max_dark_ratio ? dark_bound(p, veil) : p.max_dark_ratio;
     fine.s = s;
     prepare(fine, grey, p, interior_bound);
@@ -810,7 +789,7 @@ std::vector<auv_bin> find_bins(const cv::Mat &image, const auv_bin_params &p, st
     // need_colour as bin_model_score's.
     auto judge = [&](Pass &own, const Candidate &c, const Region &r, const Quad &q, double need_colour) {
         BorderShown shown;
-        double score = bin_model_score(fine.model, &fine.level8, &colour, q, p, c.coverage, need_colour, &shown);
+        double score = bin_model_score(fine.model, &fine.level8, &colour, q, p, c.coverage, veil, need_colour, &shown);
         if (score <= 0 || (c.cut && score < p.min_cut_score)) return RegionFate::BIN_MODEL;
         // A region the bright ridges closed has a border bright enough to
         // stand as a ridge: it must show the step. The symmetry and the colour

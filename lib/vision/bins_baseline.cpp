@@ -63,6 +63,7 @@ std::vector<auv_bin> find_bins_baseline(const cv::Mat &image, const auv_bin_para
     colour.reset(image, grey.size(), 0);
     const double min_area = std::max(16.0, p.min_area * s * s);
     const double max_area = p.max_area * grey.total();
+    double veil = -1;  // the frame's veil share, for the bin model: read for the first candidate
     for (const auto &contour : contours) {
         std::vector<cv::Point> poly;
         cv::approxPolyDP(contour, poly, 0.02 * cv::arcLength(contour, true), true);
@@ -75,7 +76,8 @@ std::vector<auv_bin> find_bins_baseline(const cv::Mat &image, const auv_bin_para
         // out to the edge itself. 2 working pixels gave the baseline its best
         // recall on the benchmark (1 to 3 tried).
         q = grown(q, 2.0);
-        double score = bin_model_score(grey, &grey, &colour, q, p, 1.0);
+        if (veil < 0) veil = p.max_peak_bands > 0 ? veil_share(grey) : 1.0;
+        double score = bin_model_score(grey, &grey, &colour, q, p, 1.0, veil);
         if (score <= 0) continue;
         found.push_back(bin_from_interior(q, score, s, p));
     }

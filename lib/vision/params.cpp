@@ -19,7 +19,7 @@ const Field fields[] = {
     REAL_FIELD(max_area),      {"rays", INT, offsetof(auv_bin_params, rays)},
     REAL_FIELD(max_band),      REAL_FIELD(min_beyond),    REAL_FIELD(half_level),      REAL_FIELD(merge_px),     REAL_FIELD(min_coverage),
     REAL_FIELD(min_angle_deg), REAL_FIELD(max_angle_deg), REAL_FIELD(min_aspect),
-    REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(min_border_symmetry), REAL_FIELD(symmetry_reach), REAL_FIELD(min_colour_excess), REAL_FIELD(max_band_grout), REAL_FIELD(min_floor_grout), REAL_FIELD(border_profiles), REAL_FIELD(max_dark_ratio), REAL_FIELD(haze_dark_ratio), REAL_FIELD(haze_low), REAL_FIELD(ridge_px), REAL_FIELD(ridge_step), REAL_FIELD(coarse_veil), REAL_FIELD(coarse_min_colour),
+    REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(min_border_symmetry), REAL_FIELD(symmetry_reach), REAL_FIELD(min_colour_excess), REAL_FIELD(max_peak_bands), REAL_FIELD(max_band_grout), REAL_FIELD(min_floor_grout), REAL_FIELD(border_profiles), REAL_FIELD(max_dark_ratio), REAL_FIELD(haze_dark_ratio), REAL_FIELD(haze_low), REAL_FIELD(ridge_px), REAL_FIELD(ridge_step), REAL_FIELD(coarse_veil), REAL_FIELD(coarse_min_colour),
     REAL_FIELD(min_fill),      REAL_FIELD(min_cut_score), REAL_FIELD(bin_length),    REAL_FIELD(bin_width),
     REAL_FIELD(bin_border),
 };
@@ -62,6 +62,7 @@ void auv_bin_params_default(auv_bin_params *p)
     p->symmetry_reach = 1;
     p->min_colour_excess = 0.06;
     p->max_band_grout = 0.85;
+    p->max_peak_bands = 1.1;
     p->min_floor_grout = 3;
     p->border_profiles = 2;
     p->max_dark_ratio = 0.6;

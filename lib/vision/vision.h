@@ -94,6 +94,9 @@ typedef struct {
     double min_colour_excess; /* a border that fails the step and the symmetry passes when its
                                  sides lean out further in red than in blue by this (shares of
                                  each channel's edge contrast; colour frames; 0: not looked for) */
+    double max_peak_bands;   /* in clear water (a veil share under haze_low) the border's brightest
+                                point within this many bands of the interior's edge, on most
+                                sides (a patch's floor rises beyond: 0: not asked) */
     double max_band_grout;   /* grout through the band: the band's dark dips (grout lines) at
                                 most this times the floor's beyond, where the floor shows
                                 them (0: not looked at) */
