@@ -365,3 +365,19 @@ def test_border_light_within_its_band_in_clear_water(bin_path, tmp_path, rendere
         return [d for d in detections if not any(matches(d, b) for b in label['bins'])]
     assert false(found['rule off']), 'the patch is no bin without the rule either: the test no longer tests it'
     assert false(found['defaults']) == []
+
+
+def test_benchmark_without_the_renderers_modules_says_which_interpreter(bin_path, tmp_path):
+    """bench/vision/run drawing a Python renderer's set under an interpreter that has no
+    numpy or OpenCV (here the tests' own with its site-packages off) stops with a line
+    naming the set, the interpreter and the .venv to use, and leaves no half-made set."""
+    import sys
+    build = tmp_path / 'build'
+    (build / 'bin').mkdir(parents=True)
+    (build / 'bin' / 'auv-vision').symlink_to(pathlib.Path(bin_path('vision')).resolve())
+    r = subprocess.run([sys.executable, '-S', str(ROOT / 'bench' / 'vision' / 'run'), '--build', str(build),
+                        '--sets', 'render2', '--seed', '99', '--count', '1'], capture_output=True, text=True)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith('render2: ' + sys.executable + ' cannot draw the set (No module')
+    assert '.venv/bin/python' in r.stderr
+    assert not (build / 'bench' / 'vision' / 'render2-99-1').exists()
