@@ -15,10 +15,12 @@ from runkit import ROOT, WARP
 SURFACE = 0.15  # behavior.abort_surface_depth: the mission's own "at the surface"
 
 
-def run(tmp_path, name, sets, mission='demo.auv', time_limit=None, config='sim.conf'):
+def run(tmp_path, lcm_url, name, sets, mission='demo.auv', time_limit=None, config='sim.conf'):
+    """auv-run on the test's own LCM bus (lcm_url), so that a suite running beside it (another
+    user's, or make run's on the default bus) is never heard."""
     cmd = [sys.executable, os.path.join(ROOT, 'script', 'auv-run'), '--config', os.path.join(ROOT, 'config', config),
            '--mission', os.path.join(ROOT, 'script', 'missions', mission) if '/' not in mission else mission,
-           '--warp', str(WARP), '--run', name, '--logs', str(tmp_path), '--no-plot']
+           '--warp', str(WARP), '--run', name, '--logs', str(tmp_path), '--lcm-url', lcm_url, '--no-plot']
     for s in sets:
         cmd += ['--set', s]
     if time_limit:
@@ -54,15 +56,16 @@ def events(run_dir):
     return (run_dir / 'events.log').read_text()
 
 
-def test_kill_mid_mission_zeroes_the_thrusters_and_ends_the_mission(tmp_path):
-    kill_mid_mission(tmp_path, [])
+def test_kill_mid_mission_zeroes_the_thrusters_and_ends_the_mission(tmp_path, lcm_url):
+    kill_mid_mission(tmp_path, lcm_url, [])
 
 
-def kill_mid_mission(tmp_path, extra_sets):
+def kill_mid_mission(tmp_path, lcm_url, extra_sets):
     # The mission switch at 20 s of simulated time starts the mission after the start-up
     # (which a loaded machine makes long); the kill comes 20 s into it.
     kill_at = 40.0
-    code, out, run_dir = run(tmp_path, 'kill', ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at] + extra_sets)
+    code, out, run_dir = run(tmp_path, lcm_url, 'kill',
+                             ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at] + extra_sets)
     assert code == 4, out  # MISSION_KILLED
     truth, arming = truth_and_arming(run_dir)
     before = [th for st, th, _, _ in truth if kill_at - 3 <= st < kill_at]
@@ -79,14 +82,15 @@ def kill_mid_mission(tmp_path, extra_sets):
     assert 'killed' in out.split('== mission summary')[1]
 
 
-def test_kill_in_the_hard_pool_the_thrusters_spin_down_over_their_lag(tmp_path):
+def test_kill_in_the_hard_pool_the_thrusters_spin_down_over_their_lag(tmp_path, lcm_url):
     """config/sim-hard.conf: sim.thruster_tau = 0.15. The outputs go to 0 V as fast as in the
     kind pool; what the water gets decays with the thrusters' own lag, e^(-t/tau)."""
     # restart_on_rearm keeps the mission (and so the log) going after the kill, for the
     # spin-down to be seen whole; the run ends at its time limit.
     kill_at = 40.0
-    code, out, run_dir = run(tmp_path, 'hardkill', ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at,
-                                                     'safety.restart_on_rearm=1'], config='sim-hard.conf', time_limit=45)
+    code, out, run_dir = run(tmp_path, lcm_url, 'hardkill',
+                             ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at, 'safety.restart_on_rearm=1'],
+                             config='sim-hard.conf', time_limit=45)
     assert code == 124, out
     truth, _ = truth_and_arming(run_dir)
     peak = max(max(abs(f) for f in th) for st, th, _, _ in truth if kill_at - 1 <= st < kill_at)
@@ -102,9 +106,9 @@ def test_kill_in_the_hard_pool_the_thrusters_spin_down_over_their_lag(tmp_path):
     assert figures[1.0] <= 0.1 + tau * math.log(peak / 1.0) + 0.05, figures
 
 
-def test_kill_released_and_rearmed_restarts_the_mission(tmp_path):
+def test_kill_released_and_rearmed_restarts_the_mission(tmp_path, lcm_url):
     kill_at, release_at = 35.0, 39.0
-    code, out, run_dir = run(tmp_path, 'rearm', ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at,
+    code, out, run_dir = run(tmp_path, lcm_url, 'rearm', ['sim.mission_switch_at=20', 'sim.kill_at=%g' % kill_at,
                                                   'sim.kill_release_at=%g' % release_at, 'safety.restart_on_rearm=1'])
     assert code == 0, out
     truth, _ = truth_and_arming(run_dir)
@@ -117,9 +121,9 @@ def test_kill_released_and_rearmed_restarts_the_mission(tmp_path):
     assert 'DropOnBin[90]' in out and 'mission complete' in out
 
 
-def test_leak_aborts_and_surfaces(tmp_path):
+def test_leak_aborts_and_surfaces(tmp_path, lcm_url):
     leak_at = 30.0
-    code, out, run_dir = run(tmp_path, 'leak', ['sim.leak_at=%g' % leak_at])
+    code, out, run_dir = run(tmp_path, lcm_url, 'leak', ['sim.leak_at=%g' % leak_at])
     assert code == 3, out  # aborted
     truth, _ = truth_and_arming(run_dir)
     assert any(d > 0.5 for st, _, d, _ in truth if leak_at - 1 <= st < leak_at), 'not under water at the leak'
@@ -132,9 +136,9 @@ def test_leak_aborts_and_surfaces(tmp_path):
     assert 'aborted' in out.split('== mission summary')[1]
 
 
-def test_countdown_holds_the_thrusters_then_battery_warns_and_surfaces(tmp_path):
+def test_countdown_holds_the_thrusters_then_battery_warns_and_surfaces(tmp_path, lcm_url):
     # 15 V draining 0.05 V/s: below 14.4 V (warn) at 12 s, below 13.6 V (surface) at 28 s.
-    code, out, run_dir = run(tmp_path, 'battery', ['safety.countdown=5', 'sim.battery_start=15',
+    code, out, run_dir = run(tmp_path, lcm_url, 'battery', ['safety.countdown=5', 'sim.battery_start=15',
                                                     'sim.battery_drain=0.05'])
     assert code == 3, out
     truth, arming = truth_and_arming(run_dir)
@@ -178,10 +182,10 @@ main() { queueBehavior(new Status()); }
 '''
 
 
-def test_behaviors_read_the_arming_state_the_dropper_and_the_devices_health(tmp_path):
+def test_behaviors_read_the_arming_state_the_dropper_and_the_devices_health(tmp_path, lcm_url):
     mission = tmp_path / 'status.auv'
     mission.write_text(STATUS_MISSION)
-    code, out, run_dir = run(tmp_path, 'status', [], mission=str(mission))
+    code, out, run_dir = run(tmp_path, lcm_url, 'status', [], mission=str(mission))
     assert code == 0, out
     printed = (run_dir / 'behavior.log').read_text()
     assert 'arming running: countdown of 0 s over: the mission runs' in printed
