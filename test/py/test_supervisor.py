@@ -207,3 +207,67 @@ def test_a_component_that_fails_at_start_is_quoted(tmp_path, lcm_url):
     assert p.returncode != 0
     said = [line for line in p.stdout.splitlines() if 'behavior said:' in line]
     assert said and any('Nowhere' in line for line in said), p.stdout
+
+
+def linked_build(tmp_path):
+    """A build that is the real one, every file a symlink to it: its path."""
+    real = os.environ.get('AUV_BUILD', os.path.join(ROOT, 'build'))
+    build = tmp_path / 'build'
+    (build / 'bin').mkdir(parents=True)
+    for entry in os.listdir(real):
+        if entry != 'bin':
+            (build / entry).symlink_to(os.path.realpath(os.path.join(real, entry)))
+    for name in os.listdir(os.path.join(real, 'bin')):
+        (build / 'bin' / name).symlink_to(os.path.realpath(os.path.join(real, 'bin', name)))
+    return build
+
+
+def make_unrunnable(path):
+    """path, a symlink to a program, becomes a copy of it without its execute bits (as a
+    copy that lost its modes leaves it)."""
+    data = path.read_bytes()
+    path.unlink()
+    path.write_bytes(data)
+    path.chmod(0o644)
+
+
+def test_a_program_that_cannot_be_run_is_named_and_nothing_is_left_running(tmp_path, lcm_url):
+    """A component whose program is in the build but cannot be run (the altimeter's, not
+    executable): the run does not start (69), the line names the component, the path and
+    why, no traceback, and what had started is stopped. (A program missing from the build
+    is skipped, and said so.)"""
+    build = linked_build(tmp_path)
+    make_unrunnable(build / 'bin' / 'auv-altimeter')
+    env = dict(os.environ, AUV_BUILD=str(build))
+    p = subprocess.run([sys.executable, RUN, '--config', os.path.join(ROOT, 'config', 'sim.conf'), '--warp', '5',
+                        '--no-plot', '--logs', str(tmp_path / 'logs'), '--lcm-url', lcm_url, '--run', 'nobin',
+                        '--mission', os.path.join(ROOT, 'script', 'missions', 'demo.auv')],
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert p.returncode == 69, p.stdout + p.stderr
+    assert 'cannot start altimeter: %s: Permission denied' % (build / 'bin' / 'auv-altimeter') in p.stdout, p.stdout
+    assert 'Traceback' not in p.stdout + p.stderr
+    assert processes_of(tmp_path / 'logs' / 'nobin') == []
+
+
+def test_a_restart_that_cannot_run_the_program_is_tried_again(tmp_path, lcm_url, monkeypatch):
+    """The DVL killed mid-mission while its program cannot be run: each try is named, the
+    rest runs on, and once the program is back the DVL is restarted and the mission
+    completes."""
+    build = linked_build(tmp_path)
+    monkeypatch.setenv('AUV_BUILD', str(build))
+    p, run_dir = start(tmp_path, lcm_url, x=6, warp=10)
+    victim = wait_for_component(run_dir, 'dvl')
+    assert victim, 'auv-dvl never started'
+    time.sleep(1.0)
+    dvl = build / 'bin' / 'auv-dvl'
+    real_dvl = os.path.realpath(dvl)
+    make_unrunnable(dvl)
+    os.kill(victim, signal.SIGKILL)
+    time.sleep(0.5)  # several tries at 10, 20, 40 ... ms
+    dvl.unlink()
+    dvl.symlink_to(real_dvl)
+    out, _ = p.communicate(timeout=180)
+    assert 'cannot start dvl: %s: Permission denied' % dvl in out, out
+    assert 'Traceback' not in out
+    assert p.returncode == 0, out
+    assert 'dvl restarted' in out
