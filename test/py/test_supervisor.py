@@ -210,8 +210,9 @@ def test_a_component_that_fails_at_start_is_quoted(tmp_path, lcm_url):
 
 
 def linked_build(tmp_path):
-    """A build that is the real one, every file a symlink to it: its path."""
-    real = os.environ.get('AUV_BUILD', os.path.join(ROOT, 'build'))
+    """A build that is the real one (auvtools.build_dir()), every file a symlink to it: its path."""
+    import auvtools  # on the path from conftest
+    real = str(auvtools.build_dir())
     build = tmp_path / 'build'
     (build / 'bin').mkdir(parents=True)
     for entry in os.listdir(real):

@@ -333,38 +333,27 @@ def test_benchmark_names_where_each_missed_bin_was_lost(capsys):
                    '  false positives in f.jpg: 2; turbidity 0.7 light 0.6 palette white blur_px 3.0 altitude 3.1']
 
 
-def matches(detection, label_bin):
-    """The benchmark's rule: a detection is a labelled bin when its centre lies within
-    half the bin's short side of the bin's."""
-    c = np.array(label_bin['corners_px'])
-    short = min(np.linalg.norm(c[i] - c[(i + 1) % 4]) for i in range(4))
-    return np.linalg.norm(np.array(detection['center_px']) - label_bin['center_px']) < short / 2
-
-
 @pytest.mark.parametrize('renderer, seed, index', [('render2.py', 23, 344), ('render3.py', 6, 419)])
 def test_border_light_within_its_band_in_clear_water(bin_path, tmp_path, renderer, seed, index):
     """max_peak_bands (docs/vision.md, step 8): a frame of each of two renderers not
     lib/scene (at tuning seeds: render2's a dark sheet the bin's size on pale blue tiles
     in water of 0.21/m, render3's one on white tiles under the lamp, 0.36/m, beside two
-    bins) holds a borderless dark patch
-    whose floor beside it goes on brightening past a band's width, which passes the
-    border's step as a bin. With the rule off it is reported as a bin; with the
+    bins) holds a borderless dark patch whose floor beside it goes on brightening past a
+    band's width, which passes the border's step as a bin. With the rule off it is reported as a bin; with the
     defaults it is not, and every bin of the frame in full view is found either way."""
     label = bench_vision_module(renderer).frame(index, seed, str(tmp_path))
-    image = tmp_path / label['file']
-    full = [b for b in label['bins'] if b['full']]
-    assert full, 'the frame no longer holds a bin in full view: the test no longer tests it'
-    found = {}
+    assert any(b['full'] for b in label['bins']), \
+        'the frame no longer holds a bin in full view: the test no longer tests it'
+    score = bench_vision_module('run').score_frame  # scored as the benchmark scores
+    scored = {}
     for name, extra in (('defaults', []), ('rule off', ['--set', 'max_peak_bands=0'])):
-        r = run(bin_path, *extra, image)
+        r = run(bin_path, *extra, tmp_path / label['file'])
         assert r.returncode == 0, r.stderr
-        found[name] = json.loads(r.stdout)['bins']
-        for b in full:
-            assert any(matches(d, b) for d in found[name]), (name, b['center_px'], found[name])
-    def false(detections):
-        return [d for d in detections if not any(matches(d, b) for b in label['bins'])]
-    assert false(found['rule off']), 'the patch is no bin without the rule either: the test no longer tests it'
-    assert false(found['defaults']) == []
+        result = json.loads(r.stdout)
+        scored[name] = score(label, result)
+        assert scored[name]['missed'] == [], (name, result['bins'])
+    assert scored['rule off']['fp'] >= 1, 'the patch is no bin without the rule either: the test no longer tests it'
+    assert scored['defaults']['fp'] == 0
 
 
 def test_benchmark_without_the_renderers_modules_says_which_interpreter(bin_path, tmp_path):
@@ -378,6 +367,7 @@ def test_benchmark_without_the_renderers_modules_says_which_interpreter(bin_path
     r = subprocess.run([sys.executable, '-S', str(ROOT / 'bench' / 'vision' / 'run'), '--build', str(build),
                         '--sets', 'render2', '--seed', '99', '--count', '1'], capture_output=True, text=True)
     assert r.returncode == 1, r.stderr
-    assert r.stderr.strip().splitlines()[-1].startswith('render2: ' + sys.executable + ' cannot draw the set (No module')
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith('render2: ' + sys.executable + ' cannot draw the set (No module'), r.stderr
     assert '.venv/bin/python' in r.stderr
     assert not (build / 'bench' / 'vision' / 'render2-99-1').exists()
