@@ -545,6 +545,37 @@ bool cross_lines(const cv::Vec4f &a, const cv::Vec4f &b, cv::Point2d *out)
     return true;
 }
 
+// The length of the segments (of segs) that lie on quadrilateral q: the four
+// sides (longest, q's lines were fitted to them) and each other segment whose
+// every point is within tol of one of q's sides (as a line segment between its
+// corners) or within corner_r of one of its corners.
+double quad_coverage(const std::vector<cv::Point2d> &pts, const std::vector<Segment> &segs,
+                     const std::vector<Segment> &sides, const Quad &q, double tol, double corner_r)
+{
+    const int n = int(pts.size());
+    auto on_quad = [&](const cv::Point2d &p) {
+        for (size_t k = 0; k < 4; k++) {
+            const cv::Point2d a = q[k], b = q[(k + 1) % 4], d = b - a;
+            if (std::hypot(p.x - a.x, p.y - a.y) <= corner_r) return true;
+            double len2 = d.dot(d);
+            if (len2 < 1e-9) continue;
+            double t = (p - a).dot(d) / len2;
+            if (t < 0 || t > 1) continue;
+            if (std::fabs(d.cross(p - a)) / std::sqrt(len2) <= tol) return true;
+        }
+        return false;
+    };
+    double covered = 0;
+    for (const Segment &g : segs) {
+        const bool side = std::any_of(sides.begin(), sides.end(),
+                                      [&](const Segment &k) { return k.first == g.first && k.last == g.last; });
+        bool every_point = true;
+        for (int i = g.first; i <= g.last && every_point && !side; i++) every_point = on_quad(pts[size_t(i % n)]);
+        if (side || every_point) covered += g.length;
+    }
+    return covered;
+}
+
 double quad_area(const Quad &q)
 {
     double a = 0;
@@ -718,7 +749,8 @@ void search(Pass &pass, const auv_bin_params &p, double interior_bound, std::vec
         double on_sides = 0;
         for (const Segment &g : longest) on_sides += g.length;
         double coverage = on_sides / perimeter;
-        if (coverage < p.min_coverage) {
+        const double corner_r = p.coverage_corner_px * s;
+        if (coverage < p.min_coverage && corner_r <= 0) {
             record(RegionFate::LOW_COVERAGE);
             continue;
         }
@@ -730,6 +762,17 @@ void search(Pass &pass, const auv_bin_params &p, double interior_bound, std::vec
         for (int i = 0; i < 4 && ok; i++)
             ok = cross_lines(fit_side(pts, longest[size_t(i)]),
                              fit_side(pts, longest[size_t((i + 1) % 4)]), &q[size_t(i)]);
+        if (corner_r > 0) {
+            // The quadrilateral's share of the boundary: besides the four sides,
+            // each other segment whose every point lies within merge_px of a side
+            // (between its corners) or within corner_r of a corner (a corner
+            // rounded by blur, or a side split once more).
+            if (ok) coverage = quad_coverage(pts, segs, longest, q, std::max(0.5, p.merge_px * s), corner_r) / perimeter;
+            if (coverage < p.min_coverage) {
+                record(RegionFate::LOW_COVERAGE);
+                continue;
+            }
+        }
         if (!ok) {
             record(RegionFate::NO_CORNERS);
             continue;

@@ -17,7 +17,7 @@ struct Field {
 const Field fields[] = {
     REAL_FIELD(scale),         REAL_FIELD(clahe_clip),    REAL_FIELD(clahe_tiles),   REAL_FIELD(smooth),        REAL_FIELD(edge_k),        REAL_FIELD(min_area),
     REAL_FIELD(max_area),      {"rays", INT, offsetof(auv_bin_params, rays)},
-    REAL_FIELD(max_band),      REAL_FIELD(min_beyond),    REAL_FIELD(half_level),      REAL_FIELD(merge_px),     REAL_FIELD(min_coverage),
+    REAL_FIELD(max_band),      REAL_FIELD(min_beyond),    REAL_FIELD(half_level),      REAL_FIELD(merge_px),     REAL_FIELD(min_coverage), REAL_FIELD(coverage_corner_px),
     REAL_FIELD(min_angle_deg), REAL_FIELD(max_angle_deg), REAL_FIELD(min_aspect),
     REAL_FIELD(max_aspect),    REAL_FIELD(min_contrast),  REAL_FIELD(min_border_step), REAL_FIELD(min_border_symmetry), REAL_FIELD(symmetry_reach), REAL_FIELD(min_colour_excess), REAL_FIELD(max_peak_bands), REAL_FIELD(max_band_grout), REAL_FIELD(min_floor_grout), REAL_FIELD(border_profiles), REAL_FIELD(max_dark_ratio), REAL_FIELD(haze_dark_ratio), REAL_FIELD(haze_low), REAL_FIELD(ridge_px), REAL_FIELD(ridge_step), REAL_FIELD(coarse_veil), REAL_FIELD(coarse_min_colour),
     REAL_FIELD(min_fill),      REAL_FIELD(min_cut_score), REAL_FIELD(bin_length),    REAL_FIELD(bin_width),
@@ -52,6 +52,7 @@ void auv_bin_params_default(auv_bin_params *p)
     p->half_level = 1;
     p->merge_px = 3.0;
     p->min_coverage = 0.75;
+    p->coverage_corner_px = 16;
     p->min_angle_deg = 70;
     p->max_angle_deg = 110;
     p->min_aspect = 1.3;

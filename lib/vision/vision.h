@@ -80,6 +80,9 @@ typedef struct {
     double merge_px;         /* consecutive boundary segments merge while each point stays
                                 within this of the merged segment, pixels */
     double min_coverage;     /* share of the boundary on the four longest segments */
+    double coverage_corner_px; /* > 0: that share counts as well every other segment lying on the
+                                  quadrilateral the four fit: each point within merge_px of a
+                                  side or within this of a corner, input pixels (0: only the four) */
     double min_angle_deg;    /* the candidate's corner angles must lie in [min, max] */
     double max_angle_deg;
     double min_aspect;       /* the interior's long side over its short side, in [min, max] */

@@ -356,6 +356,26 @@ def test_border_light_within_its_band_in_clear_water(bin_path, tmp_path, rendere
     assert scored['defaults']['fp'] == 0
 
 
+@pytest.mark.parametrize('renderer, seed, index', [('render2.py', 23, 143), ('render3.py', 6, 314)])
+def test_rounded_corners_count_toward_the_coverage(bin_path, tmp_path, renderer, seed, index):
+    """coverage_corner_px (docs/vision.md, step 7): a frame of each of two renderers not
+    lib/scene (at tuning seeds: render2's a bin in water of 0.93/m over mixed tiles,
+    render3's three bins in water of 0.66/m over grey ones) holds a bin whose interior's
+    corners the scatter has rounded, so that the boundary there falls on short segments
+    that are none of the four sides. Without the rule that bin fails the coverage; with
+    the defaults every bin in full view is found, and no false one."""
+    label = bench_vision_module(renderer).frame(index, seed, str(tmp_path))
+    score = bench_vision_module('run').score_frame
+    scored = {}
+    for name, extra in (('defaults', []), ('rule off', ['--set', 'coverage_corner_px=0'])):
+        r = run(bin_path, *extra, tmp_path / label['file'])
+        assert r.returncode == 0, r.stderr
+        scored[name] = score(label, json.loads(r.stdout))
+        assert scored[name]['fp'] == 0, (name, r.stdout)
+    assert scored['rule off']['missed'], 'every bin is found without the rule: the test no longer tests it'
+    assert scored['defaults']['missed'] == []
+
+
 def test_benchmark_without_the_renderers_modules_says_which_interpreter(bin_path, tmp_path):
     """bench/vision/run drawing a Python renderer's set under an interpreter that has no
     numpy or OpenCV (here the tests' own with its site-packages off) stops with a line

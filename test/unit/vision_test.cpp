@@ -787,7 +787,7 @@ void params_by_name(void **)
         assert_true(auv_bin_params_get(&p, auv_bin_params_name(n), &v));
         n++;
     }
-    assert_int_equal(n, 38);
+    assert_int_equal(n, 39);
 }
 
 // The renderer is deterministic and draws what it is given where it belongs.
