@@ -376,6 +376,31 @@ def test_rounded_corners_count_toward_the_coverage(bin_path, tmp_path, renderer,
     assert scored['defaults']['missed'] == []
 
 
+def test_benchmark_names_a_missing_program_and_an_unknown_set(bin_path, tmp_path):
+    """bench/vision/run with a build that holds no auv-vision (make not run, or --build
+    naming another folder) stops with a line naming the program, and with --sets naming
+    no set, a line naming it and the sets there are; neither draws a set."""
+    import sys
+    build = tmp_path / 'build'
+    (build / 'bin').mkdir(parents=True)
+    bench = str(ROOT / 'bench' / 'vision' / 'run')
+    r = subprocess.run([sys.executable, bench, '--build', str(build), '--sets', 'render2', '--seed', '99',
+                        '--count', '1'], capture_output=True, text=True)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.strip() == f"{build / 'bin' / 'auv-vision'}: no such program: build it first (make), " \
+                               "or name the build with --build", r.stderr
+    (build / 'bin' / 'auv-vision').symlink_to(pathlib.Path(bin_path('vision')).resolve())
+    r = subprocess.run([sys.executable, bench, '--build', str(build), '--sets', 'scene', '--seed', '99',
+                        '--count', '1'], capture_output=True, text=True)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.strip().startswith(f"{build / 'bin' / 'auv-vision-gen'}: no such program"), r.stderr
+    r = subprocess.run([sys.executable, bench, '--build', str(build), '--sets', 'render2,scenes', '--seed', '99',
+                        '--count', '1'], capture_output=True, text=True)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.strip() == '--sets: no set named scenes (the sets: scene, render2, render3)', r.stderr
+    assert not (build / 'bench').exists()
+
+
 def test_benchmark_without_the_renderers_modules_says_which_interpreter(bin_path, tmp_path):
     """bench/vision/run drawing a Python renderer's set under an interpreter that has no
     numpy or OpenCV (here the tests' own with its site-packages off) stops with a line
