@@ -749,8 +749,10 @@ void search(Pass &pass, const auv_bin_params &p, double interior_bound, std::vec
         double on_sides = 0;
         for (const Segment &g : longest) on_sides += g.length;
         double coverage = on_sides / perimeter;
+        // With coverage_corner_px the share is read again on the quadrilateral
+        // below; without it a region short of it needs no lines fitted.
         const double corner_r = p.coverage_corner_px * s;
-        if (coverage < p.min_coverage && corner_r <= 0) {
+        if (corner_r <= 0 && coverage < p.min_coverage) {
             record(RegionFate::LOW_COVERAGE);
             continue;
         }
@@ -762,16 +764,15 @@ void search(Pass &pass, const auv_bin_params &p, double interior_bound, std::vec
         for (int i = 0; i < 4 && ok; i++)
             ok = cross_lines(fit_side(pts, longest[size_t(i)]),
                              fit_side(pts, longest[size_t((i + 1) % 4)]), &q[size_t(i)]);
-        if (corner_r > 0) {
-            // The quadrilateral's share of the boundary: besides the four sides,
-            // each other segment whose every point lies within merge_px of a side
-            // (between its corners) or within corner_r of a corner (a corner
-            // rounded by blur, or a side split once more).
-            if (ok) coverage = quad_coverage(pts, segs, longest, q, std::max(0.5, p.merge_px * s), corner_r) / perimeter;
-            if (coverage < p.min_coverage) {
-                record(RegionFate::LOW_COVERAGE);
-                continue;
-            }
+        // The quadrilateral's share of the boundary: besides the four sides,
+        // each other segment whose every point lies within merge_px of a side
+        // (between its corners) or within corner_r of a corner (a corner
+        // rounded by blur, or a side split once more).
+        if (ok && corner_r > 0)
+            coverage = quad_coverage(pts, segs, longest, q, std::max(0.5, p.merge_px * s), corner_r) / perimeter;
+        if (coverage < p.min_coverage) {
+            record(RegionFate::LOW_COVERAGE);
+            continue;
         }
         if (!ok) {
             record(RegionFate::NO_CORNERS);
