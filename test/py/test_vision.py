@@ -5,6 +5,7 @@ import hashlib
 import json
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -215,7 +216,6 @@ def test_python_renderer_is_deterministic_and_labels_its_conditions(tmp_path, re
     seed others; every frame carries the conditions the benchmark groups by, and each
     bin's centre lies inside its corners."""
     import os
-    import sys
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     script = os.path.join(root, 'bench', 'vision', renderer)
     digests = []
@@ -380,7 +380,6 @@ def test_benchmark_names_a_missing_program_and_an_unknown_set(bin_path, tmp_path
     """bench/vision/run with a build that holds no auv-vision (make not run, or --build
     naming another folder) stops with a line naming the program, and with --sets naming
     no set, a line naming it and the sets there are; neither draws a set."""
-    import sys
     build = tmp_path / 'build'
     (build / 'bin').mkdir(parents=True)
     bench = str(ROOT / 'bench' / 'vision' / 'run')
@@ -405,7 +404,6 @@ def test_benchmark_without_the_renderers_modules_says_which_interpreter(bin_path
     """bench/vision/run drawing a Python renderer's set under an interpreter that has no
     numpy or OpenCV (here the tests' own with its site-packages off) stops with a line
     naming the set, the interpreter and the .venv to use, and leaves no half-made set."""
-    import sys
     build = tmp_path / 'build'
     (build / 'bin').mkdir(parents=True)
     (build / 'bin' / 'auv-vision').symlink_to(pathlib.Path(bin_path('vision')).resolve())
